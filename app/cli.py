@@ -47,11 +47,11 @@ def main(argv: list[str] | None = None) -> int:
         return int(args.func(args) or 0)
     except KeyboardInterrupt:
         return 130
-    except Exception as exc:  # domain errors become one readable line and exit code 2
-        from app.errors import is_user_error
+    except Exception as exc:  # a user's error becomes one readable line and exit code 2; a bug, a traceback
+        from app.errors import is_user_error, user_message
 
-        if is_user_error(exc):
-            print(f"error: {exc}", file=sys.stderr)
+        if is_user_error(exc, "cli"):
+            print(f"error: {user_message(exc, 'cli')}", file=sys.stderr)
             return 2
         raise
 

@@ -7,6 +7,7 @@ from typing import Annotated, Any
 
 from fastapi import Depends, Request
 
+from app.services.admission import Admission
 from app.services.jobs import JobRunner
 from app.services.metrics import Metrics
 from app.settings import Settings
@@ -19,6 +20,7 @@ class Services:
     store: Store
     runner: JobRunner
     metrics: Metrics
+    admission: Admission
     catalogue: dict[str, Any] = field(default_factory=dict)
     svg_cache: dict[tuple[str, str], str] = field(default_factory=dict)
     ready: bool = False
@@ -29,3 +31,14 @@ def get_services(request: Request) -> Services:
 
 
 ServicesDep = Annotated[Services, Depends(get_services)]
+
+
+def get_owner(request: Request) -> str | None:
+    """The id of the API key that authenticated this request (None when keys are off).
+
+    Plans and jobs are stored with it and read back only by the same key.
+    """
+    return getattr(request.state, "api_key_id", None)
+
+
+OwnerDep = Annotated[str | None, Depends(get_owner)]

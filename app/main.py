@@ -18,6 +18,7 @@ from starlette.concurrency import run_in_threadpool
 
 from app import problems
 from app.deps import Services
+from app.services.admission import Admission
 from app.services.jobs import JobRunner, warm_up
 from app.services.metrics import Metrics
 from app.settings import Settings, get_settings
@@ -101,7 +102,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     metrics = Metrics()
     services = Services(settings=settings, store=Store(settings.store_file),
                         runner=JobRunner(settings.executor, settings.workers, settings.warmup),
-                        metrics=metrics)
+                        metrics=metrics, admission=Admission())
     metrics.gauge("phev_jobs_pending", "Plans and simulations queued or running.", lambda: services.runner.pending)
     metrics.gauge("phev_ready", "1 when the service is ready.", lambda: 1.0 if services.ready else 0.0)
 
@@ -134,8 +135,22 @@ def create_app(settings: Settings | None = None) -> FastAPI:
 
     from app.middleware import LimitsAndMetrics
     from app.routes import catalogue, elevation, health, plans, reports, routes, simulations
+    from app.security import KeyRing
 
-    app.add_middleware(LimitsAndMetrics, metrics=metrics, max_body_bytes=settings.max_body_bytes)
+    keyring = KeyRing(settings.api_keys, settings.rate_limit_per_min, settings.rate_limit_burst)
+    if not keyring.enabled and settings.host not in ("127.0.0.1", "::1", "localhost"):
+        log.warning("serving on %s without API keys: anyone who can reach it can plan and read plans "
+                    "(set PHEV_API_KEYS, see docs/API.md)", settings.host)
+    app.add_middleware(LimitsAndMetrics, metrics=metrics, max_body_bytes=settings.max_body_bytes,
+                       body_timeout_s=settings.body_timeout_s, keyring=keyring,
+                       page_csp=settings.content_security_policy, max_header_bytes=settings.max_header_bytes)
+    if settings.cors_origins:  # outermost: answers preflights before the key check
+        from starlette.middleware.cors import CORSMiddleware
+
+        app.add_middleware(CORSMiddleware, allow_origins=settings.cors_origins,
+                           allow_methods=["GET", "POST", "DELETE"],
+                           allow_headers=["Authorization", "X-API-Key", "Content-Type", "Prefer"],
+                           expose_headers=["Location", "Retry-After"], max_age=600)
     for module in (plans, simulations, routes, elevation, catalogue, reports, health):
         app.include_router(module.router)
     return app

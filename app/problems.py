@@ -1,13 +1,16 @@
 """RFC 9457 problem details: every error the API returns is ``application/problem+json``.
 
-:func:`problem_for` maps the domain exceptions of :mod:`gis`, :mod:`simcore` and the planner
-to a status and a problem type; anything it does not know is a bug (500). Worker processes
-use it too, so a job's error reads the same as a synchronous one.
+:func:`problem_for` maps a user's error (:mod:`app.errors`: the one base class of :mod:`gis`,
+of :mod:`simcore` and of the app, each subclass with its problem type and status) to its
+problem; anything else is a bug: 500 ``internal-error`` carrying an ``error_id`` that is logged
+with the traceback. Worker processes use it too, so a job's error reads the same as a
+synchronous one.
 """
 
 from __future__ import annotations
 
 import logging
+import uuid
 from typing import Any
 
 from fastapi import Request
@@ -43,50 +46,40 @@ def problem(status: int, slug: str, title: str, detail: str, instance: str | Non
     return doc
 
 
-def _exception_table() -> list[tuple[type[BaseException], int, str, str]]:
-    from app.services.planner import PlanOptionError
-    from gis import errors as ge
-    from simcore.cycles import CycleError, CycleFileError, UnknownCycleError
-    from simcore.simulate import InvalidOptionError
-    from simcore.strategies import UnknownStrategyError
-    from simcore.vehicle import UnknownVehicleError, VehicleFileError
-
-    # order matters: subclasses first
-    return [
-        (ge.OutsideRegionError, 422, "outside-region", "Point outside the region"),
-        (ge.SnapDistanceError, 422, "too-far-from-road", "Point too far from a road"),
-        (ge.NoRouteError, 422, "no-route", "No route"),
-        (ge.DemCoverageError, 422, "no-elevation", "Elevation not available"),
-        (ge.UnknownRegionError, 422, "unknown-region", "Unknown region"),
-        (UnknownStrategyError, 422, "unknown-strategy", "Unknown strategy"),
-        (UnknownVehicleError, 422, "unknown-vehicle", "Unknown vehicle"),
-        (UnknownCycleError, 422, "unknown-cycle", "Unknown drive cycle"),
-        (VehicleFileError, 422, "invalid-vehicle", "Invalid vehicle"),
-        (CycleFileError, 422, "invalid-profile-csv", "Invalid speed profile CSV"),
-        (CycleError, 422, "invalid-profile", "Invalid speed profile"),
-        (PlanOptionError, 422, "invalid-option", "Invalid option"),
-        (InvalidOptionError, 422, "invalid-option", "Invalid option"),
-        (ge.GisError, 422, "invalid-gis-request", "Invalid request"),
-    ]
-
-
 def problem_for(exc: BaseException) -> ApiProblem | None:
-    """The problem for a user's error, or None when ``exc`` is a bug."""
+    """The problem for a user's error, or None when ``exc`` is a bug (answer 500, log it).
+
+    A user's error is an :class:`ApiProblem` or an instance of the user-error base classes of
+    :mod:`app.errors` (``GisError``, ``SimcoreError``, ``UserError``); its class gives the
+    status and the problem type, :func:`app.errors.user_message` words the hint for HTTP.
+    """
     if isinstance(exc, ApiProblem):
         return exc
-    for cls, status, slug, title in _exception_table():
-        if isinstance(exc, cls):
-            return ApiProblem(status, slug, title, str(exc))
-    from app.errors import is_user_error
+    from app.errors import is_user_error, user_message
 
-    if is_user_error(exc):
-        return ApiProblem(422, "invalid-request", "Invalid request", str(exc))
-    return None
+    if not is_user_error(exc, "http"):
+        return None
+    return ApiProblem(int(getattr(exc, "status", 422)), str(getattr(exc, "problem_type", "invalid-request")),
+                      str(getattr(exc, "title", "Invalid request")), user_message(exc, "http"))
 
 
-def internal_problem() -> ApiProblem:
+def new_error_id() -> str:
+    return uuid.uuid4().hex[:12]
+
+
+def internal_problem(error_id: str | None = None) -> ApiProblem:
+    """The 500 of a bug; ``error_id`` is the id logged with the traceback."""
+    error_id = error_id or new_error_id()
     return ApiProblem(500, "internal-error", "Internal error",
-                      "the server failed unexpectedly (a bug); the error was logged")
+                      f"the server failed unexpectedly (a bug); the error was logged with id {error_id}: "
+                      "quote it when you report the problem", error_id=error_id)
+
+
+def log_bug(exc: BaseException, where: str) -> ApiProblem:
+    """Log ``exc`` with its traceback and a new error id; the 500 problem that carries the id."""
+    p = internal_problem()
+    log.error("internal error %s on %s", p.extra["error_id"], where, exc_info=exc)
+    return p
 
 
 def problem_response(p: ApiProblem, request: Request | None = None) -> JSONResponse:
@@ -102,6 +95,15 @@ def _field(loc: tuple[Any, ...]) -> str:
     return ".".join(parts) or "(body)"
 
 
+def error_message(e: Any) -> str:
+    """A pydantic error's message, with the value given when it is short."""
+    msg = str(e.get("msg", ""))
+    given = e.get("input")
+    if isinstance(given, (str, int, float, bool)) and len(repr(given)) <= 80:
+        msg = f"{msg} (got {given!r})"
+    return msg
+
+
 def validation_problem(exc: RequestValidationError) -> ApiProblem:
     errors = []
     for e in exc.errors():
@@ -112,9 +114,25 @@ def validation_problem(exc: RequestValidationError) -> ApiProblem:
                               f"the request body is not valid JSON: {ctx.get('error', e.get('msg'))} "
                               f"(at character {loc[-1] if len(loc) > 1 else '?'})")
         errors.append({"field": _field(loc), "in": str(loc[0]) if loc else "body",
-                       "message": e.get("msg", ""), "type": e.get("type", "")})
+                       "message": error_message(e), "type": e.get("type", "")})
     detail = "; ".join(f"{x['field']}: {x['message']}" for x in errors) or "invalid request"
     return ApiProblem(422, "validation-error", "Invalid request", detail, errors=errors)
+
+
+HTTP_METHODS = ("GET", "HEAD", "POST", "PUT", "PATCH", "DELETE")
+
+
+def allowed_methods(app, scope) -> list[str]:
+    """Every method some route of this path answers (Starlette's own 405 names only the first
+    matching route's, e.g. GET of ``/v1/elevation`` but not its POST)."""
+    from starlette.routing import Match
+
+    allowed = []
+    for m in HTTP_METHODS:
+        probe = dict(scope, method=m)
+        if any(route.matches(probe)[0] == Match.FULL for route in app.router.routes):
+            allowed.append(m)
+    return allowed
 
 
 def install(app) -> None:
@@ -130,27 +148,38 @@ def install(app) -> None:
 
     @app.exception_handler(StarletteHTTPException)
     async def _http(request: Request, exc: StarletteHTTPException):
-        titles = {404: "Not found", 405: "Method not allowed", 413: "Content too large",
-                  415: "Unsupported media type"}
-        slug = {404: "not-found", 405: "method-not-allowed", 413: "body-too-large"}.get(exc.status_code, "http-error")
+        titles = {404: "Not found", 405: "Method not allowed", 408: "Request body too slow",
+                  413: "Request body too large", 415: "Unsupported media type"}
+        slug = {404: "not-found", 405: "method-not-allowed", 408: "body-timeout",
+                413: "body-too-large"}.get(exc.status_code, "http-error")
         detail = exc.detail if isinstance(exc.detail, str) else str(exc.detail)
+        headers = dict(exc.headers or {})
         if exc.status_code == 404 and detail == "Not Found":
             detail = f"no such resource: {request.url.path} (see /docs for the endpoints)"
-        p = ApiProblem(exc.status_code, slug, titles.get(exc.status_code, "HTTP error"), detail,
-                       headers=dict(exc.headers or {}))
+        if exc.status_code == 405:
+            allowed = allowed_methods(request.app, request.scope)
+            headers["Allow"] = ", ".join(allowed)
+            detail = f"{request.method} is not allowed on {request.url.path}; allowed: {', '.join(allowed)}"
+        p = ApiProblem(exc.status_code, slug, titles.get(exc.status_code, "HTTP error"), detail, headers=headers)
         return problem_response(p, request)
 
     async def _domain(request: Request, exc: Exception):
         p = problem_for(exc)
         if p is None:
-            log.error("unhandled error on %s %s", request.method, request.url.path, exc_info=exc)
-            p = internal_problem()
+            p = log_bug(exc, f"{request.method} {request.url.path}")
         return problem_response(p, request)
 
-    # domain errors (ValueError / LookupError subclasses): 4xx from the exception middleware
-    for cls in (ValueError, LookupError, FileNotFoundError):
+    from app.errors import UserError
+    from gis.errors import GisError
+    from simcore.errors import SimcoreError
+
+    # users' errors: 4xx from the exception middleware (a base class whose status is 5xx,
+    # e.g. unusable region files, is logged as a bug by _domain)
+    for cls in (GisError, SimcoreError, UserError):
         app.add_exception_handler(cls, _domain)
+    # Anything else is a bug: LimitsAndMetrics (app/middleware.py) logs it with an error id and
+    # answers 500 problem+json; this handler is the last resort behind it.
 
     @app.exception_handler(Exception)
-    async def _bug(request: Request, exc: Exception):  # a 500 is a bug; Starlette re-raises it to the log
-        return problem_response(internal_problem(), request)
+    async def _bug(request: Request, exc: Exception):
+        return problem_response(log_bug(exc, f"{request.method} {request.url.path}"), request)

@@ -2,24 +2,54 @@
 
 Points are ``{lat_deg, lon_deg}`` objects (WGS84 degrees). Non-SI units (``kwh``, ``gal``,
 ``g_per_mi``) appear only here, at the edge, and their suffix says which.
+
+The schema says what is valid: names of catalogue entries are ids with a pattern
+(:data:`app.services.catalogue.ID_PATTERN`) -- never paths --, strategies an enum generated
+from the strategy registry, numbers and booleans strict JSON types (``"39.9"``, ``true`` or
+``0`` are not numbers or booleans here), every string and list bounded.
 """
 
 from __future__ import annotations
 
-from typing import Any, Literal
+from enum import StrEnum
+from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+from pydantic import Strict as StrictType
 
+from app.services.catalogue import CYCLE_PATTERN, ID_PATTERN
 from app.services.presets import KINNEAR_RD, NORTH_BROADWAY
 
 ROUTE_COSTS = ("distance", "time", "co2")
 DRIVERS = ("calm", "typical", "brisk")
 
+# JSON numbers and booleans only (FastAPI validates bodies in Python mode, where pydantic
+# would otherwise take "39.9" as a float and 0 as a boolean).
+SFloat = Annotated[float, StrictType()]
+SInt = Annotated[int, StrictType()]
+SBool = Annotated[bool, StrictType()]
 
-def _strategies() -> list[str]:
+
+def _strategy_enum() -> type[StrEnum]:
     from simcore.strategies import list_strategies
 
-    return list_strategies()
+    return StrEnum("StrategyName", {n: n for n in list_strategies()})  # type: ignore[return-value]
+
+
+#: The registered strategies, as the schema's enum (``GET /v1/strategies`` describes them).
+StrategyName = _strategy_enum()
+
+
+def VehicleId(default: str = "challenge_x_phev"):  # noqa: N802 -- reads as a type in the models
+    return Field(default, pattern=ID_PATTERN, max_length=64,
+                 description="vehicle id (`GET /v1/vehicles`): lowercase letters, digits, `_`, `-`; never a path")
+
+
+def RegionId(default: str | None = "columbus", what: str = "region"):  # noqa: N802
+    description = f"{what} (`GET /v1/regions`): lowercase letters, digits, `_`, `-`"
+    if default is None:
+        return Field(pattern=ID_PATTERN, max_length=64, description=description)
+    return Field(default, pattern=ID_PATTERN, max_length=64, description=description)
 
 
 class Strict(BaseModel):
@@ -29,8 +59,8 @@ class Strict(BaseModel):
 class LatLon(Strict):
     """A point [deg], WGS84."""
 
-    lat_deg: float = Field(ge=-90, le=90, allow_inf_nan=False, description="latitude [deg]", examples=[KINNEAR_RD[0]])
-    lon_deg: float = Field(ge=-180, le=180, allow_inf_nan=False, description="longitude [deg]", examples=[KINNEAR_RD[1]])
+    lat_deg: SFloat = Field(ge=-90, le=90, allow_inf_nan=False, description="latitude [deg]", examples=[KINNEAR_RD[0]])
+    lon_deg: SFloat = Field(ge=-180, le=180, allow_inf_nan=False, description="longitude [deg]", examples=[KINNEAR_RD[1]])
 
     def pair(self) -> tuple[float, float]:
         return (self.lat_deg, self.lon_deg)
@@ -39,25 +69,21 @@ class LatLon(Strict):
 class StrategyOptions(Strict):
     """Tuning shared by the strategies; each strategy takes only the options it knows."""
 
-    kp: float | None = Field(None, ge=0, le=1000, description="A-ECMS SOC feedback gain [-] (aecms, aecms_preview; default 2)")
-    horizon_s: float | None = Field(None, ge=0, le=3600, description="preview horizon [s] (aecms_preview; default 60)")
-    equivalence_factor: float | None = Field(None, gt=0, le=100, description="ECMS equivalence factor s [-] (ecms)")
-    preview_noise_std_mps: float | None = Field(None, ge=0, le=20, description="std of the preview speed error [m/s] (aecms_preview)")
-    seed: int | None = Field(None, ge=0, le=2**31 - 1, description="seed of the preview noise and the velocity model")
-    soc_points: int | None = Field(None, ge=3, le=100_000, description="DP SOC grid points (dp; default 1401). soc_points x steps must stay within the DP memory budget")
-    control_step_w: float | None = Field(None, ge=100, le=20_000, description="control resolution of the power split [W] (default 1000)")
-    soc_init: float | None = Field(None, ge=0, le=1, description="initial SOC [-] (default the vehicle's 0.95)")
-    soc_min: float | None = Field(None, ge=0, le=1, description="lowest SOC [-] (default the vehicle's 0.25)")
-    vehicle: str = Field("challenge_x_phev", max_length=100, description="vehicle id (GET /v1/vehicles)")
-    grid_co2_g_per_kwh: float | None = Field(None, ge=0, le=5000, description="grid CO2 intensity at the wall [g/kWh] (default 567)")
+    kp: SFloat | None = Field(None, ge=0, le=1000, allow_inf_nan=False, description="A-ECMS SOC feedback gain [-] (aecms, aecms_preview; default 2)")
+    horizon_s: SFloat | None = Field(None, ge=0, le=3600, allow_inf_nan=False, description="preview horizon [s] (aecms_preview; default 60)")
+    equivalence_factor: SFloat | None = Field(None, gt=0, le=100, allow_inf_nan=False, description="ECMS equivalence factor s [-] (ecms)")
+    preview_noise_std_mps: SFloat | None = Field(None, ge=0, le=20, allow_inf_nan=False, description="std of the preview speed error [m/s] (aecms_preview)")
+    seed: SInt | None = Field(None, ge=0, le=2**31 - 1, description="seed of the preview noise and the velocity model")
+    soc_points: SInt | None = Field(None, ge=3, le=100_000, description="DP SOC grid points (dp; default 1401). soc_points x steps must stay within the DP memory budget")
+    control_step_w: SFloat | None = Field(None, ge=100, le=20_000, allow_inf_nan=False, description="control resolution of the power split [W] (default 1000)")
+    soc_init: SFloat | None = Field(None, ge=0, le=1, allow_inf_nan=False, description="initial SOC [-], within the vehicle's SOC window (default its upper bound, 0.95 for challenge_x_phev)")
+    soc_min: SFloat | None = Field(None, ge=0, le=1, allow_inf_nan=False, description="lowest SOC [-], within the vehicle's SOC window and below soc_init (default its lower bound, 0.25 for challenge_x_phev)")
+    vehicle: str = VehicleId()
+    grid_co2_g_per_kwh: SFloat | None = Field(None, ge=0, le=5000, allow_inf_nan=False, description="grid CO2 intensity at the wall [g/kWh] (default 567)")
 
     @field_validator("strategies", check_fields=False)
     @classmethod
-    def _known(cls, v: list[str]) -> list[str]:
-        known = _strategies()
-        bad = [s for s in v if s not in known]
-        if bad:
-            raise ValueError(f"unknown strategy {bad[0]!r}; choose from {', '.join(known)}")
+    def _once(cls, v: list) -> list:
         if len(set(v)) != len(v):
             raise ValueError("each strategy at most once")
         return v
@@ -81,19 +107,21 @@ class PlanRequest(StrategyOptions):
 
     origin: LatLon
     destination: LatLon
-    region: str = Field("columbus", max_length=100, description="bundled region (GET /v1/regions)")
+    region: str = RegionId()
     route_cost: Literal["distance", "time", "co2"] = Field("distance", description="what the route minimises")
     via: list[LatLon] = Field(default_factory=list, max_length=10, description="waypoints, in order")
-    strategies: list[str] = Field(default_factory=lambda: ["ev_cs", "aecms", "aecms_preview", "dp"], min_length=1,
-                                  max_length=8, description="power-split strategies (GET /v1/strategies)")
-    round_trips: int | None = Field(None, ge=1, le=50, description="make the trip N round trips (velocity and grade reversed)")
-    use_grade: bool = Field(True, description="use the region's DEM grade (false: flat)")
+    strategies: list[StrategyName] = Field(  # type: ignore[valid-type]
+        default_factory=lambda: [StrategyName(n) for n in ("ev_cs", "aecms", "aecms_preview", "dp")], min_length=1,
+        max_length=8, description="power-split strategies (`GET /v1/strategies`), each at most once")
+    round_trips: SInt | None = Field(None, ge=1, le=50, description="make the trip N round trips (velocity and grade reversed)")
+    use_grade: SBool = Field(True, description="use the region's DEM grade (false: flat)")
     driver: Literal["calm", "typical", "brisk"] = Field("typical", description="driver preset of the velocity model")
-    compare_routes: bool = Field(False, description="also compare the CO2 of the distance, time and co2 routes")
-    full_velocity: bool = Field(False, description="return the whole 1 Hz velocity (else down-sampled to 1500 points)")
+    compare_routes: SBool = Field(False, description="also compare the CO2 of the distance, time and co2 routes")
+    full_velocity: SBool = Field(False, description="return the whole 1 Hz velocity (else down-sampled to 1500 points)")
 
     def options_dict(self) -> dict[str, Any]:
-        d = self.model_dump(exclude={"origin", "destination"})
+        """The plan options as plain JSON data (strategy names as strings)."""
+        d = self.model_dump(mode="json", exclude={"origin", "destination"})
         d["via"] = [p.pair() for p in self.via]
         return d
 
@@ -101,11 +129,11 @@ class PlanRequest(StrategyOptions):
 class Profile(Strict):
     """A speed profile as JSON arrays (uniform time step)."""
 
-    time_s: list[float] = Field(min_length=2, description="sample times [s], strictly increasing, uniform step",
-                                examples=[[0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10]])
-    speed_mps: list[float] = Field(min_length=2, description="speed [m/s], >= 0",
-                                   examples=[[0, 2, 4, 6, 8, 10, 10, 8, 5, 2, 0]])
-    grade: list[float] | None = Field(None, description="road grade [rise/run], |grade| <= 0.35 (default 0)")
+    time_s: list[SFloat] = Field(min_length=2, max_length=1_000_000, description="sample times [s], strictly increasing, uniform step",
+                                 examples=[[0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10]])
+    speed_mps: list[SFloat] = Field(min_length=2, max_length=1_000_000, description="speed [m/s], >= 0",
+                                    examples=[[0, 2, 4, 6, 8, 10, 10, 8, 5, 2, 0]])
+    grade: list[SFloat] | None = Field(None, max_length=1_000_000, description="road grade [rise/run], |grade| <= 0.35 (default 0)")
 
     @field_validator("time_s", "speed_mps", "grade")
     @classmethod
@@ -134,14 +162,17 @@ class SimulationRequest(StrategyOptions):
         {"cycle": "udds", "strategies": ["ev_cs", "aecms"]},
     ]})
 
-    cycle: str | None = Field(None, max_length=100, description="bundled cycle or trace name (GET /v1/cycles)")
+    cycle: str | None = Field(None, max_length=70, pattern=CYCLE_PATTERN,
+                              description="bundled cycle, or `trace:<name>` for a recorded trace (`GET /v1/cycles`)")
     profile: Profile | None = Field(None, description="a profile as JSON arrays")
     profile_csv: str | None = Field(None, max_length=5_000_000, description="a profile as CSV text: header time_s,speed_mps[,grade]")
-    strategies: list[str] = Field(default_factory=lambda: ["ev_cs"], min_length=1, max_length=8)
-    repeat: int = Field(1, ge=1, le=100, description="repeat the cycle N times")
-    round_trip: bool = Field(False, description="append the cycle reversed (grade sign flipped)")
-    allow_shortfall: bool = Field(False, description="return results even if the vehicle cannot follow the profile (else 422)")
-    include_trace: bool = Field(False, description="include the per-sample SOC trace")
+    strategies: list[StrategyName] = Field(  # type: ignore[valid-type]
+        default_factory=lambda: [StrategyName("ev_cs")], min_length=1, max_length=8,
+        description="power-split strategies (`GET /v1/strategies`), each at most once")
+    repeat: SInt = Field(1, ge=1, le=100, description="repeat the cycle N times")
+    round_trip: SBool = Field(False, description="append the cycle reversed (grade sign flipped)")
+    allow_shortfall: SBool = Field(False, description="return results even if the vehicle cannot follow the profile (else 422)")
+    include_trace: SBool = Field(False, description="include the per-sample SOC trace")
 
     @model_validator(mode="after")
     def _one_source(self):
@@ -258,10 +289,11 @@ class ElevationPolyline(Strict):
         "region": "portland", "spacing_m": 10,
         "points": [{"lat_deg": 45.5155, "lon_deg": -122.6793}, {"lat_deg": 45.5122, "lon_deg": -122.6587}]}]})
 
-    region: str = Field(max_length=100, description="bundled region with a DEM (portland, andorra)")
-    points: list[LatLon] = Field(min_length=2, description="polyline vertices")
-    spacing_m: float = Field(10.0, ge=1, le=1000, description="sample spacing [m]")
-    allow_gaps: bool = Field(False, description="hold the nearest value where the DEM has no data (else 422)")
+    region: str = RegionId(None, "region with a DEM (portland, andorra)")
+    points: list[LatLon] = Field(min_length=2, max_length=100_000,
+                                 description="polyline vertices (at most PHEV_MAX_POLYLINE_POINTS, default 5000)")
+    spacing_m: SFloat = Field(10.0, ge=1, le=1000, allow_inf_nan=False, description="sample spacing [m]")
+    allow_gaps: SBool = Field(False, description="hold the nearest value where the DEM has no data (else 422)")
 
 
 class PointElevation(BaseModel):

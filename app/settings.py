@@ -8,16 +8,25 @@ from __future__ import annotations
 import os
 from functools import lru_cache
 from pathlib import Path
-from typing import Literal
+from typing import Annotated, Literal
 
-from pydantic import Field, model_validator
-from pydantic_settings import BaseSettings, SettingsConfigDict
+from pydantic import Field, field_validator, model_validator
+from pydantic_settings import BaseSettings, NoDecode, SettingsConfigDict
 
 
 def default_data_dir() -> Path:
     """``$XDG_DATA_HOME/phev-planner`` (``~/.local/share/phev-planner`` when unset)."""
     base = os.environ.get("XDG_DATA_HOME") or str(Path.home() / ".local" / "share")
     return Path(base) / "phev-planner"
+
+
+#: Content-Security-Policy of the HTML pages: scripts, styles, images, fonts and fetches from the
+#: app itself only ('self': the vendored map library and static files); images also as data:
+#: URIs; inline *styles* allowed (matplotlib's inline SVG charts carry style attributes; no
+#: script can run from them) but no inline script; no framing, no <base>, forms post to 'self'.
+PAGE_CSP = ("default-src 'none'; script-src 'self'; style-src 'self' 'unsafe-inline'; img-src 'self' data:; "
+            "font-src 'self'; connect-src 'self'; manifest-src 'self'; base-uri 'none'; form-action 'self'; "
+            "frame-ancestors 'none'")
 
 
 class Settings(BaseSettings):
@@ -39,6 +48,47 @@ class Settings(BaseSettings):
     workers: int = Field(default=2, ge=1, description="worker processes (or threads) for CPU work")
     executor: Literal["process", "thread"] = Field(default="process", description="process pool (default: a DP never stalls the event loop) or threads (tests, debugging)")
     warmup: bool = Field(default=True, description="warm the numba kernels and region indexes at start-up")
+    # slow clients and connections (docs/API.md, "Slow clients and connections")
+    header_timeout_s: float = Field(default=10.0, gt=0, le=600, description="a request line and headers must arrive within this [s], else 408 and the connection closes")
+    body_timeout_s: float = Field(default=30.0, gt=0, le=3600, description="a request body must arrive within this [s] of the request head, else 408")
+    keep_alive_timeout_s: int = Field(default=5, ge=1, le=600, description="an idle keep-alive connection closes after this [s] (uvicorn timeout_keep_alive)")
+    limit_concurrency: int = Field(default=256, ge=8, description="most open connections plus running requests; beyond it uvicorn answers 503")
+    max_header_bytes: int = Field(default=65536, ge=4096, le=1_048_576, description="largest request line plus headers [bytes] (h11 incomplete-event size); beyond it 400")
+    backlog: int = Field(default=256, ge=16, description="listen backlog of the socket")
+    forwarded_allow_ips: str = Field(default="127.0.0.1", description="proxies whose X-Forwarded-For/-Proto are trusted (comma-separated; empty: none)")
+    # browsers and access control (docs/API.md, "Security")
+    cors_origins: Annotated[list[str], NoDecode] = Field(default_factory=list, description="origins allowed to call the API from a browser (CORS); empty: CORS off")
+    api_keys: Annotated[list[str], NoDecode] = Field(default_factory=list, description="API keys as ID:SHA256HEX of the key (`phev-planner api-key`); empty: no keys needed")
+    rate_limit_per_min: int = Field(default=120, ge=1, description="requests per minute per API key (sustained; only with api_keys)")
+    rate_limit_burst: int = Field(default=30, ge=1, description="requests an API key may send at once before the per-minute rate applies")
+    content_security_policy: str = Field(default=PAGE_CSP, description="Content-Security-Policy of HTML pages (the app's own pages load only its own scripts, styles and images)")
+
+    @field_validator("cors_origins", "api_keys", mode="before")
+    @classmethod
+    def _comma_list(cls, v):
+        """``PHEV_API_KEYS=a:HEX,b:HEX`` or a JSON list."""
+        if isinstance(v, str):
+            v = v.strip()
+            if v.startswith("["):
+                import json
+
+                return json.loads(v)
+            return [x.strip() for x in v.split(",") if x.strip()]
+        return v
+
+    @field_validator("api_keys")
+    @classmethod
+    def _key_format(cls, v: list[str]) -> list[str]:
+        import re
+
+        for entry in v:
+            if not re.fullmatch(r"[A-Za-z0-9_.-]{1,64}:[0-9a-f]{64}", entry):
+                raise ValueError("each API key entry is ID:SHA256HEX (the SHA-256 of the key in lowercase hex), "
+                                 "e.g. from `phev-planner api-key new ID`; never the key itself")
+        ids = [e.split(":", 1)[0] for e in v]
+        if len(set(ids)) != len(ids):
+            raise ValueError("API key ids must be unique")
+        return v
 
     @model_validator(mode="after")
     def _store(self) -> Settings:

@@ -37,6 +37,10 @@ CREATE TABLE IF NOT EXISTS jobs (
 );
 """
 
+# Columns added after the first release; added to an older store file at start-up.
+# ``owner``: the id of the API key that made the plan or job (NULL: no keys configured).
+ADDED_COLUMNS = {"plans": {"owner": "TEXT"}, "jobs": {"owner": "TEXT"}}
+
 UNFINISHED = ("queued", "running")
 RESTART_REASON = "the server stopped before this job finished; submit the plan again"
 
@@ -60,6 +64,11 @@ class Store:
         with self._db() as db:
             db.execute("PRAGMA journal_mode=WAL")
             db.executescript(SCHEMA)
+            for table, cols in ADDED_COLUMNS.items():
+                have = {r[1] for r in db.execute(f"PRAGMA table_info({table})")}
+                for col, typ in cols.items():
+                    if col not in have:
+                        db.execute(f"ALTER TABLE {table} ADD COLUMN {col} {typ}")
 
     @contextmanager
     def _db(self):
@@ -70,16 +79,22 @@ class Store:
                 yield db
 
     # ---- plans -------------------------------------------------------------------------
-    def save_plan(self, plan_id: str, request: dict[str, Any], plan: dict[str, Any]) -> float:
+    def save_plan(self, plan_id: str, request: dict[str, Any], plan: dict[str, Any],
+                  owner: str | None = None) -> float:
         now = time.time()
         with self._db() as db:
-            db.execute("INSERT OR REPLACE INTO plans VALUES (?, ?, ?, ?)",
-                       (plan_id, now, json.dumps(request), json.dumps(plan)))
+            db.execute("INSERT OR REPLACE INTO plans (id, created_at, request_json, plan_json, owner) "
+                       "VALUES (?, ?, ?, ?, ?)", (plan_id, now, json.dumps(request), json.dumps(plan), owner))
         return now
 
-    def get_plan(self, plan_id: str) -> tuple[float, dict[str, Any]] | None:
+    def get_plan(self, plan_id: str, owner: str | None = None) -> tuple[float, dict[str, Any]] | None:
+        """The plan, or None; with ``owner`` only a plan made by that API key (else None)."""
         with self._db() as db:
-            row = db.execute("SELECT created_at, plan_json FROM plans WHERE id = ?", (plan_id,)).fetchone()
+            if owner is None:
+                row = db.execute("SELECT created_at, plan_json FROM plans WHERE id = ?", (plan_id,)).fetchone()
+            else:
+                row = db.execute("SELECT created_at, plan_json FROM plans WHERE id = ? AND owner = ?",
+                                 (plan_id, owner)).fetchone()
         return None if row is None else (row["created_at"], json.loads(row["plan_json"]))
 
     def count_plans(self) -> int:
@@ -87,11 +102,12 @@ class Store:
             return int(db.execute("SELECT count(*) FROM plans").fetchone()[0])
 
     # ---- jobs --------------------------------------------------------------------------
-    def create_job(self, job_id: str, kind: str, request: dict[str, Any]) -> None:
+    def create_job(self, job_id: str, kind: str, request: dict[str, Any], owner: str | None = None) -> None:
         now = time.time()
         with self._db() as db:
-            db.execute("INSERT INTO jobs (id, kind, status, stage, progress, created_at, updated_at, request_json)"
-                       " VALUES (?, ?, 'queued', 'queued', 0, ?, ?, ?)", (job_id, kind, now, now, json.dumps(request)))
+            db.execute("INSERT INTO jobs (id, kind, status, stage, progress, created_at, updated_at, request_json,"
+                       " owner) VALUES (?, ?, 'queued', 'queued', 0, ?, ?, ?, ?)",
+                       (job_id, kind, now, now, json.dumps(request), owner))
 
     def job_progress(self, job_id: str, stage: str, progress: float) -> None:
         with self._db() as db:
@@ -107,8 +123,9 @@ class Store:
                              "plan_id = ? WHERE id = ? AND status IN ('queued', 'running')", (now, job_id, job_id))
             if cur.rowcount == 0:  # already failed (e.g. marked so after a restart): it stays failed
                 return False
-            db.execute("INSERT OR REPLACE INTO plans VALUES (?, ?, ?, ?)",
-                       (job_id, now, json.dumps(request), json.dumps(plan)))
+            db.execute("INSERT OR REPLACE INTO plans (id, created_at, request_json, plan_json, owner) "
+                       "VALUES (?, ?, ?, ?, (SELECT owner FROM jobs WHERE id = ?))",
+                       (job_id, now, json.dumps(request), json.dumps(plan), job_id))
         return True
 
     def fail_job(self, job_id: str, problem: dict[str, Any]) -> None:
@@ -117,10 +134,11 @@ class Store:
                        "WHERE id = ? AND status IN ('queued', 'running')",
                        (time.time(), json.dumps(problem), job_id))
 
-    def get_job(self, job_id: str) -> dict[str, Any] | None:
+    def get_job(self, job_id: str, owner: str | None = None) -> dict[str, Any] | None:
+        """The job, or None; with ``owner`` only a job made by that API key (else None)."""
         with self._db() as db:
             row = db.execute("SELECT * FROM jobs WHERE id = ?", (job_id,)).fetchone()
-        if row is None:
+        if row is None or (owner is not None and row["owner"] != owner):
             return None
         job = dict(row)
         job.pop("request_json")

@@ -89,7 +89,7 @@ def fill_voids(distance_m, elevation_m, max_gap_m: float = VOID_MAX_GAP_M,
             where = "at an end of the profile" if at_end else f"{gap:.0f} m long"
             raise DemCoverageError(
                 f"elevation missing from {s[a]:.0f} m to {s[b - 1]:.0f} m along the profile "
-                f"({where}; voids up to {max_gap_m:.0f} m are interpolated)")
+                f"({where}; voids up to {max_gap_m:.0f} m are interpolated)", remedy="allow_gaps")
     good = ~bad
     z[bad] = np.interp(s[bad], s[good], z[good])
     return z, bad

@@ -152,8 +152,8 @@ def sample_elevation(region, lat_deg, lon_deg, on_missing: str = "error") -> np.
         void; ``"nan"`` returns NaN there.
     """
     if region.dem is None:
-        raise DemCoverageError(f"region {region.name!r} has no DEM; elevation is unknown "
-                               "(supply a DEM with region_from_paths(..., dem_path=...))")
+        raise DemCoverageError(f"region {region.name!r} has no DEM, so elevation there is unknown",
+                               remedy="add_dem")
     if on_missing == "error":
         return region.dem.elevation_m(lon_deg, lat_deg)
     if on_missing == "nan":
@@ -170,7 +170,7 @@ def _elevation_core(region, d, lon, lat, structure, on_missing, window_m, clip):
         raise DemCoverageError(
             f"{int(outside.sum())} of {d.shape[0]} profile points lie outside the DEM "
             f"{region.dem.name} of region {region.name!r} (first at {d[i]:.0f} m, "
-            f"({lat[i]:.6f}, {lon[i]:.6f})); pass on_missing='flag' to hold the nearest value")
+            f"({lat[i]:.6f}, {lon[i]:.6f}))", remedy="allow_gaps")
     z, filled = fill_voids(d, z_raw, max_gap_m=VOID_MAX_GAP_M,
                            allow_long_gaps=(on_missing == "flag"))
     flags[filled & (status != STATUS_OK)] = FLAG_VOID_FILLED
@@ -202,7 +202,8 @@ def elevation_along(region, lon_deg, lat_deg, spacing_m: float = DEFAULT_SPACING
     clip : float, default 0.30  grade bound.
     """
     if region.dem is None:
-        raise DemCoverageError(f"region {region.name!r} has no DEM; no elevation profile")
+        raise DemCoverageError(f"region {region.name!r} has no DEM, so there is no elevation profile",
+                               remedy="add_dem")
     if on_missing not in ("error", "flag"):
         raise ValueError(f"on_missing must be 'error' or 'flag', got {on_missing!r}")
     d, lon, lat = _resample(lon_deg, lat_deg, spacing_m)

@@ -38,8 +38,14 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from gis.errors import BadCostError, NoRouteError, OutsideRegionError, SnapDistanceError
-from gis.geodesy import LocalProjection, polyline_cumulative_m
+from gis.errors import (
+    BadCostError,
+    NoRouteError,
+    OutsideRegionError,
+    SameOriginDestinationError,
+    SnapDistanceError,
+)
+from gis.geodesy import LocalProjection, distance_m, polyline_cumulative_m
 from gis.graph import NODE_GIVE_WAY, NODE_SIGNAL, NODE_STOP, RoadGraph
 
 MAX_SNAP_M = 500.0
@@ -48,6 +54,7 @@ SNAP_SAMPLE_SPACING_M = 20.0
 SIGNAL_PENALTY_S = 10.0
 STOP_PENALTY_S = 5.0
 GIVE_WAY_PENALTY_S = 2.0
+SAME_PLACE_M = 1.0  # snapped origin and destination closer than this: no trip to plan
 COSTS = ("distance", "time")
 
 
@@ -341,7 +348,7 @@ def route(region, origin_latlon, dest_latlon, cost: str = "distance",
 
     Raises
     ------
-    OutsideRegionError, SnapDistanceError, NoRouteError, BadCostError
+    OutsideRegionError, SnapDistanceError, SameOriginDestinationError, NoRouteError, BadCostError
     """
     from gis._dijkstra import dijkstra_to_targets
 
@@ -351,6 +358,12 @@ def route(region, origin_latlon, dest_latlon, cost: str = "distance",
                    snap_prevention=snap_prevention)
     d = snap_point(region, dest_latlon[0], dest_latlon[1], max_snap_m=max_snap_m, label="destination",
                    snap_prevention=snap_prevention)
+    apart_m = float(distance_m(o.lon_deg, o.lat_deg, d.lon_deg, d.lat_deg))
+    if apart_m < SAME_PLACE_M:
+        raise SameOriginDestinationError(
+            f"the origin ({origin_latlon[0]}, {origin_latlon[1]}) and the destination ({dest_latlon[0]}, "
+            f"{dest_latlon[1]}) are the same place on the road ({apart_m:.1f} m apart once on the road), "
+            "so there is no trip to plan: choose a destination somewhere else")
 
     # origin candidates: (edge, fraction where the route enters it)
     src = [(o.edge, o.fraction)]

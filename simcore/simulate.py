@@ -22,6 +22,7 @@ from simcore.co2 import Co2Totals, trip_co2
 from simcore.components import layout as L
 from simcore.components.battery import battery_current_a, ocv_v, soc_after
 from simcore.cycles import DriveCycle
+from simcore.errors import InvalidOptionError
 from simcore.powertrain import (
     FLOW_FIELDS,
     N_FLOW,
@@ -34,10 +35,6 @@ from simcore.powertrain import (
     trip_steps,
 )
 from simcore.vehicle import Vehicle, load_vehicle
-
-
-class InvalidOptionError(ValueError):
-    """A run option out of range (SOC bounds, gains, grid sizes...)."""
 
 
 @njit(cache=True)

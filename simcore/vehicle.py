@@ -21,16 +21,8 @@ from typing import Any
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
+from simcore.errors import UnknownVehicleError, VehicleFileError
 from simcore.units import GRAVITY_MPS2, RAD_PER_S_PER_RPM, W_PER_KW
-
-
-class VehicleFileError(ValueError):
-    """A vehicle file that cannot be used; the message names the file and the key."""
-
-
-class UnknownVehicleError(LookupError):
-    """A vehicle id that is not bundled and is not a path to a TOML file."""
-
 
 # --------------------------------------------------------------------------------------------
 # The file schema (pydantic). Field descriptions are the documentation of template.toml.

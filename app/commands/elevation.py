@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 
 from app.commands.route import latlon
+from app.errors import UserError
 
 
 def register(subparsers) -> None:
@@ -33,7 +34,7 @@ def run(args) -> int:
 
     region = load_region(args.region)
     if args.points and (args.origin or args.destination):
-        raise ValueError("give either --points or --from/--to, not both")
+        raise UserError("give either --points or --from/--to, not both")
     if args.points:
         from gis.profile import sample_elevation
 
@@ -56,7 +57,7 @@ def run(args) -> int:
             print(f"DEM: {dem_name}; {region.attribution}")
         return 0
     if not (args.origin and args.destination):
-        raise ValueError("give --points LAT,LON ... or both --from and --to")
+        raise UserError("give --points LAT,LON ... or both --from and --to")
     from gis.profile import road_profile
     from gis.routing import route
 

@@ -21,6 +21,7 @@ def run(args: argparse.Namespace) -> int:
     import uvicorn
 
     from app.main import create_app
+    from app.server import uvicorn_options
     from app.settings import Settings
 
     settings = Settings()
@@ -29,6 +30,5 @@ def run(args: argparse.Namespace) -> int:
         settings = settings.model_copy(update=overrides)
     app = create_app(settings)
     print(f"phev-planner API on http://{settings.host}:{settings.port}/docs (store {settings.store_file})", flush=True)
-    uvicorn.run(app, host=settings.host, port=settings.port, log_level=args.log_level,
-                timeout_graceful_shutdown=5)
+    uvicorn.run(app, log_level=args.log_level, **uvicorn_options(settings))
     return 0

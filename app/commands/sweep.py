@@ -32,6 +32,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from app.errors import UserError
+
 # flag name -> (point key, type)
 AXIS_FLAGS: dict[str, tuple[str, Any]] = {
     "strategy": ("strategy", str),
@@ -52,7 +54,7 @@ AXIS_FLAGS: dict[str, tuple[str, Any]] = {
 }
 
 
-class SweepSpecError(ValueError):
+class SweepSpecError(UserError):
     """A sweep spec or flag that cannot be turned into a grid."""
 
 

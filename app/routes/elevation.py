@@ -13,8 +13,16 @@ from app.problems import ApiProblem
 from app.routes import ERRORS
 from app.routes.routes import parse_latlon
 from app.schemas import ElevationOut, ElevationPolyline
+from app.services.catalogue import ID_PATTERN
 
-router = APIRouter(prefix="/v1", tags=["elevation"], responses={k: ERRORS[k] for k in (400, 413, 422, 500)})
+router = APIRouter(prefix="/v1", tags=["elevation"], responses={k: ERRORS[k] for k in (400, 413, 415, 422, 500)})
+
+# GET points: each "LAT,LON" at most 32 characters, sent as at most 42 bytes ("points=", the
+# comma escaped as %2C, "&"), so 150 points make a query of at most 6.3 KB: inside uvicorn's
+# request-head limit (PHEV_MAX_HEADER_BYTES) and the 8 KB request line of common proxies
+# (nginx large_client_header_buffers). Longer polylines: POST.
+GET_MAX_POINTS = 150
+POINT_MAX_CHARS = 32
 
 
 def _f(x, digits=3) -> list[float | None]:
@@ -22,12 +30,12 @@ def _f(x, digits=3) -> list[float | None]:
 
 
 def _points(region_name: str, pts: list[tuple[float, float]]) -> dict:
+    from app.services.catalogue import get_region
     from gis.geodesy import polyline_cumulative_m
     from gis.grade import ascent_descent_m
     from gis.profile import sample_elevation
-    from gis.regions import load_region
 
-    region = load_region(region_name)
+    region = get_region(region_name)
     lat = np.array([p[0] for p in pts])
     dem_name = region.dem.name if region.dem is not None else "none"
     lon = np.array([p[1] for p in pts])
@@ -50,25 +58,39 @@ def _points(region_name: str, pts: list[tuple[float, float]]) -> dict:
 @router.get("/elevation", response_model=ElevationOut, summary="Elevation at points")
 async def get_elevation(
     svc: ServicesDep,
-    points: Annotated[list[str], Query(description="LAT,LON [deg], repeatable", min_length=1,
+    points: Annotated[list[str], Query(description=f"LAT,LON [deg], repeatable, at most {GET_MAX_POINTS} (a URL "
+                                       "must stay short; POST a polyline for more)", min_length=1,
                                        examples=[["45.5155,-122.6793", "45.5122,-122.6587"]])],
-    region: Annotated[str, Query(description="bundled region with a DEM (portland, andorra)", max_length=100)] = "portland",
+    region: Annotated[str, Query(description="region with a DEM (portland, andorra; `GET /v1/regions`)",
+                                 max_length=64, pattern=ID_PATTERN)] = "portland",
 ):
     """Bilinear DEM elevation at each point; with two or more points also the grade of each
-    segment (rise/run, assigned to the point that ends it) and the ascent/descent."""
-    if len(points) > svc.settings.max_polyline_points:
+    segment (rise/run, assigned to the point that ends it) and the ascent/descent.
+
+    At most 150 points of at most 32 characters each: a longer URL would outgrow what servers
+    and proxies accept (8 KB request lines are common). For a longer polyline,
+    `POST /v1/elevation`."""
+    limit = min(GET_MAX_POINTS, svc.settings.max_polyline_points)
+    if len(points) > limit:
         raise ApiProblem(422, "too-many-points", "Too many points",
-                         f"{len(points)} points; the limit is {svc.settings.max_polyline_points} (PHEV_MAX_POLYLINE_POINTS)")
+                         f"{len(points)} points in the URL; GET takes at most {limit}: POST /v1/elevation takes up "
+                         f"to {svc.settings.max_polyline_points} as a JSON polyline")
+    for i, p in enumerate(points):
+        if len(p) > POINT_MAX_CHARS:
+            raise ApiProblem(422, "validation-error", "Invalid request",
+                             f"points[{i}]: at most {POINT_MAX_CHARS} characters (LAT,LON in degrees)",
+                             errors=[{"field": f"points[{i}]", "in": "query", "message": "too long",
+                                      "type": "string_too_long"}])
     pts = [parse_latlon(p, f"points[{i}]") for i, p in enumerate(points)]
     return await run_in_threadpool(_points, region, pts)
 
 
 def _polyline(body: ElevationPolyline, max_points: int) -> dict:
+    from app.services.catalogue import get_region
     from gis.geodesy import polyline_cumulative_m
     from gis.profile import elevation_along
-    from gis.regions import load_region
 
-    region = load_region(body.region)
+    region = get_region(body.region)
     lat = np.array([p.lat_deg for p in body.points])
     lon = np.array([p.lon_deg for p in body.points])
     length = float(polyline_cumulative_m(lon, lat)[-1])

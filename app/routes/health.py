@@ -21,13 +21,19 @@ async def healthz() -> Health:
 
 @router.get("/readyz", response_model=Health, summary="Readiness")
 async def readyz(svc: ServicesDep) -> Health:
-    """200 once regions, vehicles and the warm worker pool are ready; 503 before."""
+    """200 once regions, vehicles and the warm worker pool are ready; 503 before.
+
+    `detail`: regions, workers, `pending` (work in the pool), `admitted` (requests holding one
+    of the `max_pending` slots, from admission until their work is done) and `admitted_peak`
+    (the most ever held at once: never above `max_pending`)."""
     if not (svc.ready and svc.runner.ready):
         raise ApiProblem(503, "not-ready", "Not ready", "the service is still loading data and warming up",
                          headers={"Retry-After": "2"})
     return Health(status="ready", detail={"regions": sorted(svc.catalogue.get("regions", {})),
                                           "workers": svc.runner.workers, "executor": svc.runner.kind,
-                                          "pending": svc.runner.pending})
+                                          "pending": svc.runner.pending, "admitted": svc.admission.count,
+                                          "admitted_peak": svc.admission.peak,
+                                          "max_pending": svc.settings.max_pending})
 
 
 @router.get("/metrics", response_class=PlainTextResponse, summary="Prometheus metrics",

@@ -8,7 +8,7 @@ from fastapi import APIRouter, Header, Response
 from fastapi.responses import JSONResponse
 from starlette.concurrency import run_in_threadpool
 
-from app.deps import Services, ServicesDep
+from app.deps import OwnerDep, Services, ServicesDep
 from app.problems import ApiProblem
 from app.routes import ERRORS
 from app.schemas import JobOut, PlanOut, PlanRequest, RouteFeature
@@ -71,6 +71,13 @@ def _record(svc: Services, fut) -> None:
     fut.add_done_callback(done)
 
 
+def overloaded(svc: Services) -> ApiProblem:
+    s = svc.settings
+    return ApiProblem(503, "overloaded", "Too many plans and simulations in progress",
+                      f"{svc.admission.count} plans/simulations are queued or running (limit {s.max_pending}, "
+                      "PHEV_MAX_PENDING); retry after the time in Retry-After", headers={"Retry-After": "2"})
+
+
 def _accepted(svc: Services, job_id: str) -> JSONResponse:
     job = svc.store.get_job(job_id)
     assert job is not None
@@ -84,7 +91,7 @@ def _accepted(svc: Services, job_id: str) -> JSONResponse:
                      "(/v1/jobs/{id}) for progress and then the plan"}},
 )
 async def create_plan(
-    body: PlanRequest, svc: ServicesDep, response: Response,
+    body: PlanRequest, svc: ServicesDep, response: Response, owner: OwnerDep,
     prefer: Annotated[str | None, Header(description="`respond-async` to always get a job (202)",
                                          max_length=200)] = None,
 ):
@@ -96,16 +103,20 @@ async def create_plan(
     and then links the plan.
     """
     s = svc.settings
-    if svc.runner.pending >= s.max_pending:
-        raise ApiProblem(503, "overloaded", "Too many plans in progress",
-                         f"{svc.runner.pending} plans/simulations are queued or running (limit {s.max_pending}, "
-                         "PHEV_MAX_PENDING); retry shortly", headers={"Retry-After": "2"})
-    options = body.options_dict()
-    request = body.model_dump(mode="json")
-    est = await run_in_threadpool(preflight_plan, body.origin.pair(), body.destination.pair(), options, s)
-    job_id = new_id()
-    await run_in_threadpool(svc.store.create_job, job_id, "plan", request)
-    fut = svc.runner.submit(run_plan, str(s.store_file), job_id, request, options)
+    slot = svc.admission.try_acquire(svc.settings.max_pending)  # before the first await: admission is atomic
+    if slot is None:
+        raise overloaded(svc)
+    try:
+        options = body.options_dict()
+        request = body.model_dump(mode="json")
+        est = await run_in_threadpool(preflight_plan, body.origin.pair(), body.destination.pair(), options, s)
+        job_id = new_id()
+        await run_in_threadpool(svc.store.create_job, job_id, "plan", request, owner)
+        fut = svc.runner.submit(run_plan, str(s.store_file), job_id, request, options)
+    except BaseException:
+        slot.release()
+        raise
+    slot.release_when_done(fut)
     fut.job_id = job_id  # type: ignore[attr-defined]
     _record(svc, fut)
     as_job = (prefer is not None and "respond-async" in prefer.lower()) or est.dp_cells > s.job_threshold_cells
@@ -128,10 +139,11 @@ def _not_found(kind: str, plan_id: str) -> ApiProblem:
     return ApiProblem(404, f"unknown-{kind}", f"Unknown {kind}", f"no {kind} with id {plan_id!r}")
 
 
-async def load_plan(svc: Services, plan_id: str) -> tuple[float, dict[str, Any]]:
-    stored = await run_in_threadpool(svc.store.get_plan, plan_id)
+async def load_plan(svc: Services, plan_id: str, owner: str | None = None) -> tuple[float, dict[str, Any]]:
+    """The stored plan (only the owner's when API keys are on: another key's plan is a 404)."""
+    stored = await run_in_threadpool(svc.store.get_plan, plan_id, owner)
     if stored is None:
-        job = await run_in_threadpool(svc.store.get_job, plan_id)
+        job = await run_in_threadpool(svc.store.get_job, plan_id, owner)
         if job is not None and job["status"] != "succeeded":
             raise ApiProblem(404, "plan-not-ready", "Plan not ready",
                              f"plan {plan_id!r} is {job['status']}; see /v1/jobs/{plan_id}", job=f"/v1/jobs/{plan_id}")
@@ -140,24 +152,24 @@ async def load_plan(svc: Services, plan_id: str) -> tuple[float, dict[str, Any]]
 
 
 @router.get("/plans/{plan_id}", tags=["plans"], response_model=PlanOut, summary="A stored plan")
-async def get_plan(plan_id: str, svc: ServicesDep):
-    created, plan = await load_plan(svc, plan_id)
+async def get_plan(plan_id: str, svc: ServicesDep, owner: OwnerDep):
+    created, plan = await load_plan(svc, plan_id, owner)
     return plan_out(plan_id, created, plan)
 
 
 @router.get("/plans/{plan_id}/route.geojson", tags=["plans"], response_model=RouteFeature,
             summary="The plan's route as a GeoJSON Feature",
             responses={200: {"content": {"application/geo+json": {}}}})
-async def get_plan_route(plan_id: str, svc: ServicesDep):
-    _, plan = await load_plan(svc, plan_id)
+async def get_plan_route(plan_id: str, svc: ServicesDep, owner: OwnerDep):
+    _, plan = await load_plan(svc, plan_id, owner)
     return JSONResponse(plan["route"]["geojson"], media_type="application/geo+json")
 
 
 @router.get("/jobs/{job_id}", tags=["jobs"], response_model=JobOut, summary="Status of a background plan")
-async def get_job(job_id: str, svc: ServicesDep):
+async def get_job(job_id: str, svc: ServicesDep, owner: OwnerDep):
     """`queued` -> `running` (with `stage` and `progress`) -> `succeeded` (links the plan) or
     `failed` (with the problem). A job unfinished when the server stopped reads `failed`."""
-    job = await run_in_threadpool(svc.store.get_job, job_id)
+    job = await run_in_threadpool(svc.store.get_job, job_id, owner)
     if job is None:
         raise _not_found("job", job_id)
     return job_out(job)

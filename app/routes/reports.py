@@ -8,7 +8,7 @@ from fastapi import APIRouter
 from fastapi.responses import HTMLResponse, Response
 from starlette.concurrency import run_in_threadpool
 
-from app.deps import Services, ServicesDep
+from app.deps import OwnerDep, Services, ServicesDep
 from app.routes import ERRORS
 from app.routes.plans import load_plan
 from app.services.reports import PLOTS, plot_svg, report_html
@@ -31,10 +31,10 @@ def _svg(svc: Services, plan_id: str, plan: dict, name: str) -> str:
 
 @router.get("/{plan_id}/report", response_class=HTMLResponse, summary="The plan's report page",
             responses={200: {"content": {"text/html": {"schema": {"type": "string"}}}}})
-async def get_report(plan_id: str, svc: ServicesDep) -> HTMLResponse:
+async def get_report(plan_id: str, svc: ServicesDep, owner: OwnerDep) -> HTMLResponse:
     """Route shape, elevation and grade, velocity, SOC of each strategy against distance with
     SOC_ref, CO2 bars and the table of results; SVG charts inline, no scripts or fonts."""
-    created, plan = await load_plan(svc, plan_id)
+    created, plan = await load_plan(svc, plan_id, owner)
 
     def render() -> str:
         svgs = {n: _svg(svc, plan_id, plan, n) for n in PLOTS}
@@ -45,7 +45,8 @@ async def get_report(plan_id: str, svc: ServicesDep) -> HTMLResponse:
 
 @router.get("/{plan_id}/plots/{name}.svg", summary="One chart of the plan as SVG",
             response_class=Response, responses={200: {"content": {"image/svg+xml": {"schema": {"type": "string"}}}}})
-async def get_plot(plan_id: str, name: Literal["route", "elevation", "velocity", "soc", "co2"], svc: ServicesDep):
-    _, plan = await load_plan(svc, plan_id)
+async def get_plot(plan_id: str, name: Literal["route", "elevation", "velocity", "soc", "co2"], svc: ServicesDep,
+                   owner: OwnerDep):
+    _, plan = await load_plan(svc, plan_id, owner)
     svg = await run_in_threadpool(_svg, svc, plan_id, plan, name)
     return Response('<?xml version="1.0" encoding="utf-8"?>\n' + svg, media_type="image/svg+xml")

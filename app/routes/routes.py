@@ -11,6 +11,7 @@ from starlette.concurrency import run_in_threadpool
 from app.problems import ApiProblem
 from app.routes import ERRORS
 from app.schemas import RouteFeature
+from app.services.catalogue import ID_PATTERN
 
 router = APIRouter(prefix="/v1", tags=["routes"], responses={k: ERRORS[k] for k in (422, 500)})
 
@@ -30,17 +31,16 @@ def parse_latlon(text: str, field: str) -> tuple[float, float]:
 
 
 def _route(region_name: str, a, b, cost: str) -> dict:
-    from gis.regions import load_region
+    from app.services.catalogue import get_region, get_vehicle
     from gis.routing import route
 
+    region = get_region(region_name)
     if cost == "co2":
         from app.services.planner import eco_edge_cost_g
-        from simcore.vehicle import load_vehicle
 
-        region = load_region(region_name)
-        r = route(region, a, b, cost="co2", edge_cost=eco_edge_cost_g(region, load_vehicle()))
+        r = route(region, a, b, cost="co2", edge_cost=eco_edge_cost_g(region, get_vehicle("challenge_x_phev")))
     else:
-        r = route(load_region(region_name), a, b, cost=cost)
+        r = route(region, a, b, cost=cost)
     feature = r.to_geojson()
     feature["properties"]["origin_snap_m"] = r.summary().get("origin_snap_m")
     feature["properties"]["destination_snap_m"] = r.summary().get("destination_snap_m")
@@ -53,7 +53,8 @@ async def get_route(
                                 max_length=100)],
     to: Annotated[str, Query(description="destination LAT,LON [deg]", examples=["40.0309,-83.0291"],
                              max_length=100)],
-    region: Annotated[str, Query(description="bundled region", max_length=100)] = "columbus",
+    region: Annotated[str, Query(description="region (`GET /v1/regions`)", max_length=64,
+                                 pattern=ID_PATTERN)] = "columbus",
     cost: Annotated[Literal["distance", "time", "co2"], Query(description="what the route minimises")] = "distance",
 ):
     """The least-cost route (uniform-cost search on the OpenStreetMap road graph): a GeoJSON

@@ -9,18 +9,22 @@ from fastapi import APIRouter, Query, Request
 from pydantic import ValidationError
 from starlette.concurrency import run_in_threadpool
 
-from app.deps import ServicesDep
-from app.problems import ApiProblem, _field
+from app.deps import Services, ServicesDep
+from app.problems import ApiProblem, _field, error_message
 from app.routes import ERRORS
+from app.routes.plans import overloaded
 from app.schemas import SimulationOut, SimulationRequest
+from app.services.catalogue import ID_PATTERN, get_vehicle
 from app.services.jobs import run_simulation
 from app.services.planner import STRATEGY_OPTIONS
-from app.services.preflight import check_dp, check_steps
+from app.services.preflight import check_dp, check_soc_window, check_steps
 
 router = APIRouter(prefix="/v1", tags=["simulations"],
                    responses={k: ERRORS[k] for k in (400, 413, 415, 422, 500, 503)})
 
-CSV_MEDIA_TYPES = ("text/csv", "text/plain", "application/csv")
+# No text/plain: a cross-origin "simple" POST (text/plain, no preflight) must not be parsed.
+CSV_MEDIA_TYPES = ("text/csv", "application/csv")
+JSON_MEDIA_TYPES = ("application/json",)
 
 OPENAPI_BODY = {
     "requestBody": {
@@ -42,7 +46,7 @@ OPENAPI_BODY = {
 
 
 def _validation(exc: ValidationError) -> ApiProblem:
-    errors = [{"field": _field(tuple(e["loc"])), "in": "body", "message": e["msg"], "type": e["type"]}
+    errors = [{"field": _field(tuple(e["loc"])), "in": "body", "message": error_message(e), "type": e["type"]}
               for e in exc.errors()]
     return ApiProblem(422, "validation-error", "Invalid request",
                       "; ".join(f"{x['field']}: {x['message']}" for x in errors), errors=errors)
@@ -72,21 +76,9 @@ def _build_cycle(req: SimulationRequest, max_points: int):
     return cycle
 
 
-@router.post("/simulations", response_model=SimulationOut, summary="Simulate strategies on a drive cycle",
-             openapi_extra=OPENAPI_BODY)
-async def create_simulation(
-    request: Request, svc: ServicesDep,
-    strategies: Annotated[str | None, Query(description="text/csv bodies: comma-separated strategies",
-                                            max_length=200)] = None,
-    vehicle: Annotated[str | None, Query(description="text/csv bodies: vehicle id", max_length=100)] = None,
-):
-    """Run each strategy on a bundled cycle (`cycle`), a JSON profile (`profile`: `time_s`,
-    `speed_mps`, optional `grade`) or a CSV profile (`profile_csv`, or the whole body as
-    `text/csv` with the options in the query string). A profile the vehicle cannot follow is
-    a 422 unless `allow_shortfall` is true."""
+async def _queue(raw: bytes, svc: Services, ctype: str, strategies: str | None, vehicle: str | None):
+    """Parse and check the body, build the cycle and queue the work; (future, request, cycle)."""
     s = svc.settings
-    ctype = request.headers.get("content-type", "application/json").split(";")[0].strip().lower()
-    raw = await request.body()
     try:
         if ctype in CSV_MEDIA_TYPES:
             try:
@@ -99,7 +91,7 @@ async def create_simulation(
             if vehicle:
                 data["vehicle"] = vehicle
             req = SimulationRequest.model_validate(data)
-        elif ctype in ("application/json", "") or ctype.endswith("+json"):
+        else:
             try:
                 req = SimulationRequest.model_validate_json(raw or b"null")
             except ValidationError as exc:
@@ -107,22 +99,49 @@ async def create_simulation(
                     raise ApiProblem(400, "malformed-json", "Malformed JSON",
                                      f"the request body is not valid JSON: {exc.errors()[0]['msg']}") from None
                 raise
-        else:
-            raise ApiProblem(415, "unsupported-media-type", "Unsupported media type",
-                             f"send application/json or text/csv, not {ctype!r}")
     except ValidationError as exc:
         raise _validation(exc) from None
-    if svc.runner.pending >= s.max_pending:
-        raise ApiProblem(503, "overloaded", "Too many requests in progress", "retry shortly",
-                         headers={"Retry-After": "2"})
+    veh = await run_in_threadpool(get_vehicle, req.vehicle)  # a catalogue id, checked before queuing
+    check_soc_window(veh, req.soc_init, req.soc_min)
     cycle = await run_in_threadpool(_build_cycle, req, s.max_profile_points)
     check_dp(req.strategies, req.soc_points, int(cycle.time_s.size), s)
-    opts = req.model_dump()
+    opts = req.model_dump(mode="json")
     per_strategy = [(name, {k: opts[k] for k in STRATEGY_OPTIONS.get(name, ()) if opts.get(k) is not None})
-                    for name in req.strategies]
+                    for name in opts["strategies"]]
     problem_kw = {k: opts[k] for k in ("soc_init", "soc_min", "grid_co2_g_per_kwh", "control_step_w")
                   if opts.get(k) is not None}
     fut = svc.runner.submit(run_simulation, cycle, req.vehicle, per_strategy, problem_kw, req.include_trace)
+    return fut, req, cycle
+
+
+@router.post("/simulations", response_model=SimulationOut, summary="Simulate strategies on a drive cycle",
+             openapi_extra=OPENAPI_BODY)
+async def create_simulation(
+    request: Request, svc: ServicesDep,
+    strategies: Annotated[str | None, Query(description="text/csv bodies: comma-separated strategies",
+                                            max_length=200)] = None,
+    vehicle: Annotated[str | None, Query(description="text/csv bodies: vehicle id (`GET /v1/vehicles`)",
+                                         max_length=64, pattern=ID_PATTERN)] = None,
+):
+    """Run each strategy on a bundled cycle (`cycle`), a JSON profile (`profile`: `time_s`,
+    `speed_mps`, optional `grade`) or a CSV profile (`profile_csv`, or the whole body as
+    `text/csv` with the options in the query string). A profile the vehicle cannot follow is
+    a 422 unless `allow_shortfall` is true."""
+    ctype = request.headers.get("content-type", "").split(";")[0].strip().lower()
+    if ctype not in CSV_MEDIA_TYPES and ctype not in JSON_MEDIA_TYPES and not ctype.endswith("+json"):
+        raise ApiProblem(415, "unsupported-media-type", "Unsupported media type",
+                         f"send the body as application/json or text/csv, not {ctype or 'without a Content-Type'!r}")
+    raw = await request.body()  # bounded in size and time by the middleware
+    slot = svc.admission.try_acquire(svc.settings.max_pending)  # no await between check and reserve
+    if slot is None:
+        raise overloaded(svc)
+    try:
+        fut, req, cycle = await _queue(raw, svc, ctype, strategies, vehicle)
+    except BaseException:
+        slot.release()
+        raise
+    slot.release_when_done(fut)
+    s = svc.settings
     res = await svc.runner.wait(fut, s.request_timeout_s)
     if res is None:
         raise ApiProblem(503, "request-timeout", "Simulation took too long",

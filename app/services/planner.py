@@ -25,6 +25,8 @@ from typing import Any
 
 import numpy as np
 
+from app.errors import UserError
+
 DEFAULT_STRATEGIES = ("ev_cs", "aecms", "aecms_preview", "dp")
 ROUTE_COSTS = ("distance", "time", "co2")
 TRAFFIC_FACTOR_FOR_ECO = 0.95  # the typical driver's traffic factor (simcore.velocity)
@@ -42,8 +44,11 @@ STRATEGY_OPTIONS: dict[str, tuple[str, ...]] = {
 Progress = Callable[[str, float], None]
 
 
-class PlanOptionError(ValueError):
+class PlanOptionError(UserError):
     """A plan option out of range; the message names the option."""
+
+    problem_type = "invalid-option"
+    title = "Invalid option"
 
 
 @dataclass

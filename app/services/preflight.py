@@ -50,17 +50,43 @@ def check_dp(strategies: list[str], soc_points: int | None, n_steps: int, settin
     return cells
 
 
+def check_soc_window(vehicle, soc_init: float | None, soc_min: float | None) -> None:
+    """SOC bounds a request gives must lie in the vehicle's SOC window (docs/API.md).
+
+    ``vehicle.soc_min <= soc_min < soc_init <= vehicle.soc_max`` (defaults: the window's
+    ends). Checked before any work is queued, so the answer is a 422 at once, never a failed
+    job; :class:`simcore.errors.InvalidOptionError` names the option and the window.
+    """
+    from simcore.errors import InvalidOptionError
+
+    lo, hi = float(vehicle.soc_min), float(vehicle.soc_max)
+    window = f"the SOC window of vehicle {vehicle.id!r} is {lo:g}..{hi:g}"
+    if soc_init is not None and not lo < soc_init <= hi:
+        raise InvalidOptionError(f"soc_init {soc_init:g} is outside the battery's window: {window}, and soc_init "
+                                 f"must be above its lower end and at most {hi:g}")
+    if soc_min is not None and not lo <= soc_min < hi:
+        raise InvalidOptionError(f"soc_min {soc_min:g} is outside the battery's window: {window}; choose soc_min "
+                                 f"from {lo:g} to below soc_init")
+    si = hi if soc_init is None else soc_init
+    sm = lo if soc_min is None else soc_min
+    if not sm < si:
+        raise InvalidOptionError(f"soc_min ({sm:g}) must be below soc_init ({si:g}); {window}")
+
+
 def preflight_plan(origin: tuple[float, float], destination: tuple[float, float], options: dict[str, Any],
                    settings: Settings) -> WorkEstimate:
-    """Route, profile and velocity once, to check limits; raises the planner's own errors."""
+    """Route, profile and velocity once, to check limits; raises the planner's own errors.
+
+    The region and the vehicle are looked up in the catalogue (ids only, never paths).
+    """
     from app.services import planner
-    from gis.regions import load_region
-    from simcore.vehicle import load_vehicle
+    from app.services.catalogue import get_region, get_vehicle
 
     opts = planner.PlanOptions(**options)
     opts.validate()
-    region = load_region(opts.region)
-    vehicle = load_vehicle(opts.vehicle)
+    region = get_region(opts.region)
+    vehicle = get_vehicle(opts.vehicle)
+    check_soc_window(vehicle, opts.soc_init, opts.soc_min)
     points = [tuple(origin), *[tuple(p) for p in opts.via], tuple(destination)]
     legs = planner.route_legs(region, points, opts.route_cost, vehicle, opts.grid_co2_g_per_kwh)
     prof = planner.join_profiles(region, legs, opts.use_grade)

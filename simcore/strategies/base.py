@@ -5,12 +5,10 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import TYPE_CHECKING, Any, Protocol
 
+from simcore.errors import InvalidOptionError, UnknownStrategyError
+
 if TYPE_CHECKING:
     from simcore.simulate import StrategyResult, TripProblem
-
-
-class UnknownStrategyError(LookupError):
-    """A strategy name that is not registered."""
 
 
 class Strategy(Protocol):
@@ -52,5 +50,5 @@ def get_strategy(name: str, **options: Any) -> Strategy:
         ) from None
     try:
         return factory(**options)
-    except TypeError as exc:
-        raise ValueError(f"strategy {name!r}: {exc}") from None
+    except TypeError as exc:  # an option the strategy does not take
+        raise InvalidOptionError(f"strategy {name!r}: {exc}") from None

@@ -187,7 +187,7 @@ def test_no_route(client, monkeypatch):
 
 
 @pytest.mark.parametrize("change,slug,field,word", [
-    ({"strategies": ["warp_drive"]}, "validation-error", "strategies", "warp_drive"),
+    ({"strategies": ["warp_drive"]}, "validation-error", "strategies.0", "warp_drive"),
     ({"vehicle": "delorean"}, "unknown-vehicle", None, "delorean"),
     ({"region": "atlantis"}, "unknown-region", None, "atlantis"),
     ({"soc_init": 0.2, "soc_min": 0.3}, "validation-error", "(body)", "soc_min"),
