@@ -11,11 +11,11 @@ from simcore.cycle_stats import cycle_statistics
 from simcore.velocity import (
     DRIVER_PRESETS,
     DriverParams,
-    _predict_samples,
     accel_limit_mps2,
     predict_velocity,
     turn_speed_mps,
 )
+from simcore.velocity.predict import _predict_samples
 
 TOL = 1e-9
 
