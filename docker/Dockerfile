@@ -18,6 +18,7 @@ COPY pyproject.toml README.md ./
 COPY app ./app
 COPY gis ./gis
 COPY simcore ./simcore
+COPY research ./research
 RUN pip install . \
  && useradd --system --uid 10001 --home-dir /data --create-home phev \
  && mkdir -p /tmp/numba-cache && chown phev /tmp/numba-cache

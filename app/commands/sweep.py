@@ -2,7 +2,7 @@
 
 The grid is the Cartesian product of every parameter given as a list, from flags
 (comma-separated: ``--kp 0.5,1,2``) or a small TOML/YAML spec file (keys of
-:data:`simcore.studies.POINT_DEFAULTS`; a list is an axis, a scalar is fixed)::
+:data:`research.points.POINT_DEFAULTS`; a list is an axis, a scalar is fixed)::
 
     # sweep.toml
     strategy = ["aecms", "aecms_preview"]
@@ -112,7 +112,7 @@ def _od_cycles(region: str, pairs: list[list[float]]) -> list[str]:
 
 def spec_from_args(args: argparse.Namespace) -> dict[str, list[Any]]:
     """Axes (each a list) from the spec file and the flags (flags win)."""
-    from simcore.studies import POINT_DEFAULTS
+    from research.points import POINT_DEFAULTS
 
     raw = load_spec(args.spec) if args.spec else {}
     region = raw.pop("region", None)
@@ -160,7 +160,7 @@ def spec_from_args(args: argparse.Namespace) -> dict[str, list[Any]]:
 def grid_points(axes: dict[str, list[Any]]) -> list[dict[str, Any]]:
     """Cartesian product of the axes as run points; options a strategy does not take are
     cleared and duplicates dropped (first occurrence kept)."""
-    from simcore.studies import POINT_DEFAULTS, STRATEGY_OPTIONS, point
+    from research.points import POINT_DEFAULTS, STRATEGY_OPTIONS, point
 
     all_opts = {o for opts in STRATEGY_OPTIONS.values() for o in opts}
     keys = list(axes)

@@ -9,7 +9,7 @@ import pytest
 from app.cli import main
 from app.commands.sweep import grid_points
 from app.services.batch import make_batches, run_points, summarise
-from simcore.studies import point, run_point
+from research.points import point, run_point
 
 COMPARED = ("co2_g", "co2_g_per_mi", "fuel_g", "grid_energy_kwh", "soc_final", "soc_ref_mse", "distance_mi")
 

@@ -1,55 +1,21 @@
-"""simcore.studies (run points, analyses) and simcore.variants (pack size)."""
+"""research.points (run points) and research.studies (the studies' points and analyses)."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from simcore import studies
-from simcore.studies import (
-    PointError,
-    kp_knee,
-    kp_threshold,
-    linearity,
-    point,
-    run_point,
-    run_serial,
-)
-from simcore.variants import nominal_pack_energy_j, with_battery_energy
-from simcore.vehicle import load_vehicle
+from research import points, studies
+from research.points import PointError, point, run_point, run_serial
+from research.studies import kp_knee, kp_threshold, linearity
 
 
 def test_point_fills_defaults_and_rejects_unknown_keys():
     p = point(cycle="hwfet", kp=1.5)
     assert p["cycle"] == "hwfet" and p["kp"] == 1.5 and p["strategy"] == "aecms"
-    assert set(p) == set(studies.POINT_DEFAULTS)
+    assert set(p) == set(points.POINT_DEFAULTS)
     with pytest.raises(PointError, match="kpp"):
         point(kpp=1.0)
-
-
-@pytest.mark.parametrize("kwh", [4.4, 9.34, 16.0])
-def test_with_battery_energy_scales_the_pack(kwh):
-    base = load_vehicle()
-    v = with_battery_energy(base, kwh)
-    f = kwh / (nominal_pack_energy_j(base) / 3.6e6)
-    assert nominal_pack_energy_j(v) / 3.6e6 == pytest.approx(kwh, rel=1e-9)
-    assert v.capacity_c == pytest.approx(base.capacity_c * f, rel=1e-9)
-    assert v.r_discharge_ohm == pytest.approx(base.r_discharge_ohm / f, rel=1e-9)
-    assert v.batt_max_charge_a == pytest.approx(base.batt_max_charge_a * f, rel=1e-9)
-    assert v.batt_max_discharge_w == pytest.approx(base.batt_max_discharge_w * f, rel=1e-9)
-    assert v.mass_kg == base.mass_kg
-    assert v.spec.battery.cells_in_series == base.spec.battery.cells_in_series
-    assert v.id != base.id
-    assert load_vehicle().capacity_c == base.capacity_c  # base untouched
-
-
-def test_base_pack_is_the_thesis_9_34_kwh():
-    assert nominal_pack_energy_j(load_vehicle()) / 3.6e6 == pytest.approx(9.34, abs=0.01)
-
-
-def test_with_battery_energy_rejects_nonpositive():
-    with pytest.raises(ValueError):
-        with_battery_energy(load_vehicle(), 0.0)
 
 
 def test_linearity_of_a_line_and_a_knee():
