@@ -530,3 +530,13 @@ def test_rate_limit_per_key_answers_429_with_retry_after(keyed):
     assert_problem(r, 429, "rate-limited", "alice")
     assert 1 <= int(r.headers["retry-after"]) <= 10
     assert keyed.get("/v1/cycles", headers={"X-API-Key": "bob-key"}).status_code == 200
+
+
+def test_a_trip_of_a_few_metres_is_planned(client):
+    """It raised a plain ValueError inside the velocity model (zero stops, zero turn angles read
+    as a mismatch), which the API used to answer as a 422 ``invalid-request``: a bug read as the
+    user's error. Fixed, it plans."""
+    dest = {"lat_deg": 39.9981, "lon_deg": -83.03995}  # ~4 m east along Kinnear Rd
+    r = client.post("/v1/plans", json=SHORT_PLAN | {"destination": dest, "strategies": ["ev_cs"]})
+    assert r.status_code == 201, r.text[:500]
+    assert 1 < r.json()["route"]["length_m"] < 20
