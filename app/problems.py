@@ -47,7 +47,7 @@ def _exception_table() -> list[tuple[type[BaseException], int, str, str]]:
     from app.services.planner import PlanOptionError
     from gis import errors as ge
     from simcore.cycles import CycleError, CycleFileError, UnknownCycleError
-    from simcore.simulate import InvalidOptionError
+    from simcore.problem import InvalidOptionError
     from simcore.strategies import UnknownStrategyError
     from simcore.vehicle import UnknownVehicleError, VehicleFileError
 

@@ -165,7 +165,7 @@ class PointRunner:
         return self._vehicles[key]
 
     def problem(self, params: dict[str, Any]):
-        from simcore.simulate import TripProblem
+        from simcore.problem import TripProblem
 
         key = (params["cycle"], bool(params["use_grade"]), bool(params["round_trip"]), params["repeat"],
                params["target_distance_mi"], params["vehicle"], params["pack_kwh"], params["soc_init"],

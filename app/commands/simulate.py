@@ -60,7 +60,7 @@ def _strategy_options(args: argparse.Namespace) -> dict[str, Any]:
 
 def run(args: argparse.Namespace) -> int:
     from simcore.cycles import load_cycle, load_cycle_csv
-    from simcore.simulate import InvalidOptionError, TripProblem
+    from simcore.problem import InvalidOptionError, TripProblem
     from simcore.strategies import get_strategy
 
     if args.repeat < 1:

@@ -137,7 +137,7 @@ def run_plan(store_path: str, job_id: str, request: dict[str, Any], options: dic
 def run_simulation(cycle, vehicle: str, strategies: list[tuple[str, dict[str, Any]]],
                    problem_kw: dict[str, Any], include_trace: bool) -> dict[str, Any]:
     """Worker: each strategy on one drive cycle."""
-    from simcore.simulate import TripProblem
+    from simcore.problem import TripProblem
     from simcore.strategies import get_strategy
 
     try:

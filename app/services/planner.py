@@ -237,7 +237,7 @@ def plan(
     """
     from gis.regions import load_region
     from simcore.cycle_stats import cycle_statistics
-    from simcore.simulate import TripProblem
+    from simcore.problem import TripProblem
     from simcore.strategies import get_strategy
     from simcore.units import M_PER_MI
     from simcore.vehicle import load_vehicle
@@ -336,7 +336,7 @@ def plan(
 def compare_routes(region, vehicle, points, opts: PlanOptions) -> list[dict[str, Any]]:
     """CO2 of the distance, time and co2 routes side by side (same velocity model, A-ECMS
     if requested, else the first requested strategy)."""
-    from simcore.simulate import TripProblem
+    from simcore.problem import TripProblem
     from simcore.strategies import get_strategy
 
     name = "aecms" if "aecms" in opts.strategies else opts.strategies[0]

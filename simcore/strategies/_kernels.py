@@ -1,5 +1,13 @@
-"""numba kernels the strategies share: the SOC window as a battery power range, the ECMS
-choice of one step, and the equivalence factor at CO2 parity."""
+"""What the strategies share, in one module they all import (no strategy imports another).
+
+numba kernels: the SOC window as a battery power range (:func:`power_window_w`), the ECMS
+choice of one step (:func:`ecms_pick`), the A-ECMS loop with an optional preview horizon
+(:func:`adaptive_ecms`, used by ``aecms`` and ``aecms_preview``), and the DP forward pass
+(:func:`apply_policy`, used by ``dp`` and its NumPy yardstick). Python helpers: the
+equivalent battery power of the candidates (:func:`chemical_power_w`,
+:func:`chemical_power_table_w`), the equivalence factor at CO2 parity and the DP terminal
+cost (:func:`terminal_cost_g`).
+"""
 
 from __future__ import annotations
 
@@ -10,6 +18,7 @@ from numba import njit
 
 from simcore.components import layout as L
 from simcore.components.battery import ocv_v
+from simcore.problem import TripProblem, step_soc
 
 
 @njit(cache=True)
@@ -86,3 +95,127 @@ def co2_parity_equivalence_factor(problem) -> float:
     grid = problem.grid_co2_g_per_j / veh.charger_eff
     fuel = veh.fuel_co2_g_per_g / veh.fuel_lhv_j_per_g
     return float(grid / fuel)
+
+
+def nominal_ocv_v(problem: TripProblem) -> float:
+    """Pack OCV at the middle of the SOC window: where the ECMS cost weighs battery power."""
+    veh = problem.vehicle
+    return float(np.interp(0.5 * (problem.soc_min + problem.soc_max), veh.ocv_soc, veh.ocv_v))
+
+
+def chemical_power_table_w(problem: TripProblem, tab) -> np.ndarray:
+    """Equivalent battery power of every candidate (cached on the problem per table)."""
+    key = ("chem", tab.control_step_w)
+    cache = problem.__dict__.setdefault("_derived", {})
+    if key not in cache:
+        veh = problem.vehicle
+        voc = nominal_ocv_v(problem)
+        cache[key] = np.ascontiguousarray(chemical_power_w(tab.battery_power_w, voc, veh.r_discharge_ohm, veh.r_charge_ohm))
+    return cache[key]
+
+
+@njit(cache=True)
+def adaptive_ecms(pt, fuel, chem, batt, rear, count, kind, dt, soc0, soc_min, soc_max, s0, kp, lhv,
+                  period_s, s_lo, s_hi, ref_end, h_end, pfuel, pchem, pbatt, pcount, pkind, pdt):
+    """A-ECMS loop; with a horizon (``h_end[k] > k``) the finite-horizon variant.
+
+    ``ref_end[k]`` is the reference SOC at the end of the horizon that starts at sample k
+    (at sample k itself without a horizon); ``h_end[k]`` the exclusive end step of the
+    horizon; the ``p*`` arrays are the candidate table of the preview profile. Returns the
+    chosen rear powers [W] and the factor used on each step.
+    """
+    n = count.shape[0]
+    choice = np.empty(n)
+    s_used = np.empty(n)
+    soc = soc0
+    s = s0
+    s_prev = s0
+    since = period_s  # the first moving sample updates
+    for k in range(n):
+        if kind[k] != 0 and since >= period_s - 1e-9:
+            soc_p = soc
+            lam = s / lhv
+            for m in range(k, h_end[k]):
+                jm = 0
+                if pkind[m] == 2:
+                    q_lo, q_hi = power_window_w(pt, soc_p, pdt[m], soc_min, soc_max)
+                    jm = ecms_pick(pfuel[m], pchem[m], pbatt[m], pcount[m], lam, q_lo, q_hi)
+                soc_p = step_soc(pt, pkind[m], pbatt[m, jm], soc_p, pdt[m], soc_max)
+            s_new = 0.5 * (s + s_prev) + kp * (ref_end[k] - soc_p)
+            if s_new < s_lo:
+                s_new = s_lo
+            elif s_new > s_hi:
+                s_new = s_hi
+            s_prev = s
+            s = s_new
+            since = 0.0
+        since += dt[k]
+        j = 0
+        if kind[k] == 2:
+            p_lo, p_hi = power_window_w(pt, soc, dt[k], soc_min, soc_max)
+            j = ecms_pick(fuel[k], chem[k], batt[k], count[k], s / lhv, p_lo, p_hi)
+        choice[k] = rear[k, j]
+        s_used[k] = s
+        soc = step_soc(pt, kind[k], batt[k, j], soc, dt[k], soc_max)
+    return choice, s_used
+
+
+BIG = np.float32(1e30)  # cost of an infeasible DP state [g]: finite, so interpolation stays finite
+
+
+def terminal_cost_g(problem: TripProblem, soc: np.ndarray) -> np.ndarray:
+    """Grid CO2 [g] to recharge from ``soc`` back to ``soc_init`` (vectorised
+    :func:`simcore.co2.grid_energy_j` x grid intensity; exact for the piecewise-linear OCV)."""
+    veh = problem.vehicle
+    bp = np.asarray(veh.ocv_soc, dtype=float)
+    vb = np.asarray(veh.ocv_v, dtype=float)
+    cum = np.concatenate(([0.0], np.cumsum(0.5 * (vb[1:] + vb[:-1]) * np.diff(bp))))
+
+    def antiderivative(x):
+        x = np.clip(np.asarray(x, dtype=float), bp[0], bp[-1])
+        i = np.clip(np.searchsorted(bp, x, side="right") - 1, 0, bp.size - 2)
+        vx = np.interp(x, bp, vb)
+        return cum[i] + 0.5 * (vb[i] + vx) * (x - bp[i])
+
+    e_j = veh.capacity_c * (antiderivative(problem.soc_init) - antiderivative(soc)) / veh.charger_eff
+    return e_j * problem.grid_co2_g_per_j
+
+
+@njit(cache=True)
+def apply_policy(pt, pol, batt, rear, count, kind, dt, soc0, soc_min, soc_max, h):
+    """Apply the policy from ``soc0`` through the real SOC update; the chosen rear powers."""
+    n = count.shape[0]
+    npts = pol.shape[1]
+    choice = np.empty(n)
+    soc = soc0
+    moved = 0
+    for k in range(n):
+        i = int(math.floor((soc - soc_min) / h + 0.5))
+        if i < 0:
+            i = 0
+        elif i > npts - 1:
+            i = npts - 1
+        j = int(pol[k, i])
+        if kind[k] == 2:
+            p_lo, p_hi = power_window_w(pt, soc, dt[k], soc_min, soc_max)
+            pj = batt[k, j]
+            if pj > p_hi or pj < p_lo:
+                best = -1
+                best_d = math.inf
+                for jj in range(count[k]):
+                    q = batt[k, jj]
+                    if p_lo <= q <= p_hi and abs(q - pj) < best_d:
+                        best_d = abs(q - pj)
+                        best = jj
+                if best < 0:  # nothing keeps the window: the least battery power
+                    best = 0
+                    for jj in range(1, count[k]):
+                        if batt[k, jj] < batt[k, best]:
+                            best = jj
+                j = best
+                moved += 1
+        else:
+            j = 0
+        choice[k] = rear[k, j]
+        soc = step_soc(pt, kind[k], batt[k, j], soc, dt[k], soc_max)
+    return choice, moved

@@ -60,37 +60,20 @@ from __future__ import annotations
 
 import math
 import time
-from typing import Any
 
 import numpy as np
 from numba import njit, prange
+from pydantic import Field
 
 from simcore.components import layout as L
 from simcore.components.battery import battery_current_a, ocv_v
-from simcore.simulate import InvalidOptionError, TripProblem, replay, step_soc
-from simcore.strategies._kernels import power_window_w
-from simcore.strategies.base import register
+from simcore.problem import TripProblem, replay
+from simcore.strategies._kernels import BIG, apply_policy, terminal_cost_g
+from simcore.strategies._options import control_step_field
+from simcore.strategies.base import OptionsHolder, StrategyOptions, register
 
-BIG = np.float32(1e30)
+__all__ = ["BIG", "Dp", "DpOptions", "band_edges_of", "solve_dp", "terminal_cost_g"]
 INFEASIBLE = 1e15  # cost-to-go above this: no admissible path
-
-
-def terminal_cost_g(problem: TripProblem, soc: np.ndarray) -> np.ndarray:
-    """Grid CO2 [g] to recharge from ``soc`` back to ``soc_init`` (vectorised
-    :func:`simcore.co2.grid_energy_j` x grid intensity; exact for the piecewise-linear OCV)."""
-    veh = problem.vehicle
-    bp = np.asarray(veh.ocv_soc, dtype=float)
-    vb = np.asarray(veh.ocv_v, dtype=float)
-    cum = np.concatenate(([0.0], np.cumsum(0.5 * (vb[1:] + vb[:-1]) * np.diff(bp))))
-
-    def antiderivative(x):
-        x = np.clip(np.asarray(x, dtype=float), bp[0], bp[-1])
-        i = np.clip(np.searchsorted(bp, x, side="right") - 1, 0, bp.size - 2)
-        vx = np.interp(x, bp, vb)
-        return cum[i] + 0.5 * (vb[i] + vx) * (x - bp[i])
-
-    e_j = veh.capacity_c * (antiderivative(problem.soc_init) - antiderivative(soc)) / veh.charger_eff
-    return e_j * problem.grid_co2_g_per_j
 
 
 @njit(cache=True)
@@ -189,46 +172,6 @@ def _backward(pt, cost, batt, count, kind, dt, soc_min, h, band_edges, terminal,
     return vp[1:].copy()
 
 
-@njit(cache=True)
-def _forward(pt, pol, batt, rear, count, kind, dt, soc0, soc_min, soc_max, h):
-    """Apply the policy from ``soc0`` through the real SOC update; the chosen rear powers."""
-    n = count.shape[0]
-    npts = pol.shape[1]
-    choice = np.empty(n)
-    soc = soc0
-    moved = 0
-    for k in range(n):
-        i = int(math.floor((soc - soc_min) / h + 0.5))
-        if i < 0:
-            i = 0
-        elif i > npts - 1:
-            i = npts - 1
-        j = int(pol[k, i])
-        if kind[k] == 2:
-            p_lo, p_hi = power_window_w(pt, soc, dt[k], soc_min, soc_max)
-            pj = batt[k, j]
-            if pj > p_hi or pj < p_lo:
-                best = -1
-                best_d = math.inf
-                for jj in range(count[k]):
-                    q = batt[k, jj]
-                    if p_lo <= q <= p_hi and abs(q - pj) < best_d:
-                        best_d = abs(q - pj)
-                        best = jj
-                if best < 0:  # nothing keeps the window: the least battery power
-                    best = 0
-                    for jj in range(1, count[k]):
-                        if batt[k, jj] < batt[k, best]:
-                            best = jj
-                j = best
-                moved += 1
-        else:
-            j = 0
-        choice[k] = rear[k, j]
-        soc = step_soc(pt, kind[k], batt[k, j], soc, dt[k], soc_max)
-    return choice, moved
-
-
 def band_edges_of(soc_points: int, soc_bands: int) -> np.ndarray:
     nb = max(1, min(int(soc_bands), int(soc_points)))
     return np.linspace(0, soc_points, nb + 1).round().astype(np.int64)
@@ -248,7 +191,7 @@ def solve_dp(problem: TripProblem, soc_points: int, control_step_w: float | None
     pt = problem.powertrain
     v0 = _backward(pt, cost, tab.battery_power_w, tab.count, tab.kind, steps.dt_s, problem.soc_min, h,
                    edges, terminal, pol)
-    rear, moved = _forward(pt, pol, tab.battery_power_w, tab.rear_power_w, tab.count, tab.kind, steps.dt_s,
+    rear, moved = apply_policy(pt, pol, tab.battery_power_w, tab.rear_power_w, tab.count, tab.kind, steps.dt_s,
                            problem.soc_init, problem.soc_min, problem.soc_max, h)
     v_init = float(np.interp(problem.soc_init, grid, v0.astype(float)))
     info = {
@@ -264,46 +207,35 @@ def solve_dp(problem: TripProblem, soc_points: int, control_step_w: float | None
     return rear, tab, info
 
 
-class Dp:
-    """Global-optimum DP (see module docstring).
+class DpOptions(StrategyOptions):
+    """Options of :class:`Dp`."""
 
-    Parameters
-    ----------
-    soc_points : int
-        SOC grid points over [soc_min, soc_max] (default 1401: a 0.05 % SOC step; the
-        thesis resolution is >= 40,000).
-    control_step_w : float [W], optional
-        Control resolution (default 1000 W; thesis 500 W).
-    soc_bands : int
-        Bands over which the SOC change of a control is held constant (module notes).
+    soc_points: int = Field(1401, ge=3, le=100_001,
+                            description="SOC grid points over [soc_min, soc_max] (thesis resolution 40,001)")
+    control_step_w: float | None = control_step_field(1000.0)
+    soc_bands: int = Field(32, ge=1, le=4096,
+                           description="bands over which a control's SOC change is held constant")
+
+
+@register
+class Dp(OptionsHolder):
+    """Dynamic programming: the global CO2 optimum of the trip, the benchmark (thesis 4.2).
+
+    Options (:class:`DpOptions`): ``soc_points`` SOC grid points over [soc_min, soc_max]
+    (default 1401: a 0.05 % SOC step; the thesis resolution is >= 40,000),
+    ``control_step_w`` control resolution [W] (default 1000; thesis 500), ``soc_bands``
+    bands over which the SOC change of a control is held constant (module notes).
     """
 
     name = "dp"
-
-    def __init__(self, soc_points: int = 1401, control_step_w: float | None = 1000.0, soc_bands: int = 32):
-        if int(soc_points) != soc_points or soc_points < 3:
-            raise InvalidOptionError(f"soc_points must be an integer >= 3, got {soc_points}")
-        if control_step_w is not None and not (np.isfinite(control_step_w) and control_step_w > 0):
-            raise InvalidOptionError(f"control_step_w must be > 0 W, got {control_step_w}")
-        if int(soc_bands) != soc_bands or soc_bands < 1:
-            raise InvalidOptionError(f"soc_bands must be an integer >= 1, got {soc_bands}")
-        self.soc_points = int(soc_points)
-        self.control_step_w = None if control_step_w is None else float(control_step_w)
-        self.soc_bands = int(soc_bands)
-
-    def options(self) -> dict[str, Any]:
-        return {"soc_points": self.soc_points, "control_step_w": self.control_step_w,
-                "soc_bands": self.soc_bands}
+    Options = DpOptions
+    opts: DpOptions
 
     def solve(self, problem: TripProblem, *, started: float | None = None):
         t0 = time.perf_counter() if started is None else started
-        rear, tab, info = solve_dp(problem, self.soc_points, self.control_step_w, self.soc_bands)
+        o = self.opts
+        rear, tab, info = solve_dp(problem, o.soc_points, o.control_step_w, o.soc_bands)
         opts = self.options()
         opts["control_step_w"] = info["control_step_w"]
         return replay(problem, rear, strategy=self.name, table=tab, started=t0, options=opts,
                       extras={"grid": info})
-
-
-@register("dp")
-def _make(**options: Any) -> Dp:
-    return Dp(**options)

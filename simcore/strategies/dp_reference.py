@@ -17,8 +17,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from simcore.simulate import TripProblem
-from simcore.strategies.dp import BIG, _forward, terminal_cost_g
+from simcore.problem import TripProblem
+from simcore.strategies._kernels import BIG, apply_policy, terminal_cost_g
 
 
 def reference_dp(problem: TripProblem, soc_points: int, control_step_w: float | None = None):
@@ -62,6 +62,6 @@ def reference_dp(problem: TripProblem, soc_points: int, control_step_w: float | 
         j = np.argmin(q, axis=1)
         pol[k] = j
         v = q[rows, j]
-    rear, _ = _forward(problem.powertrain, pol, tab.battery_power_w, tab.rear_power_w, tab.count, tab.kind,
+    rear, _ = apply_policy(problem.powertrain, pol, tab.battery_power_w, tab.rear_power_w, tab.count, tab.kind,
                        steps.dt_s, problem.soc_init, problem.soc_min, problem.soc_max, h)
     return rear, v

@@ -35,15 +35,24 @@ L. Guzzella, "Optimal control of parallel hybrid electric vehicles", IEEE TCST 1
 from __future__ import annotations
 
 import time
-from typing import Any
 
 import numpy as np
 from numba import njit
+from pydantic import Field
 
-from simcore.simulate import InvalidOptionError, TripProblem, replay, step_soc
-from simcore.strategies._kernels import co2_parity_equivalence_factor, ecms_pick, power_window_w
-from simcore.strategies.base import register
-from simcore.strategies.ev_cs import problem_chem
+from simcore.problem import TripProblem, replay, step_soc
+from simcore.strategies._kernels import (
+    chemical_power_table_w,
+    co2_parity_equivalence_factor,
+    ecms_pick,
+    power_window_w,
+)
+from simcore.strategies._options import (
+    control_step_field,
+    equivalence_factor_field,
+    soc_margin_field,
+)
+from simcore.strategies.base import OptionsHolder, StrategyOptions, register
 
 
 @njit(cache=True)
@@ -76,66 +85,46 @@ def _ecms(pt, fuel, chem, batt, rear, count, kind, dt, soc0, soc_min, soc_max, s
     return choice
 
 
-class Ecms:
-    """Constant-s ECMS with the SOC penalty weight (see module docstring).
+class EcmsOptions(StrategyOptions):
+    """Options of :class:`Ecms`."""
 
-    Parameters
-    ----------
-    equivalence_factor : float [-], optional
-        :math:`s` of eq. 4.4-4.5; default the CO2-parity factor.
-    penalty : bool
-        Apply the penalty weight :math:`p(x)` (default True).
-    penalty_exponent : float [-]
-        Exponent :math:`a` of :math:`p(x) = 1 - x^a` (default 3).
-    penalty_center_soc : float [-], optional
-        :math:`SOC_c`; default the middle of the SOC window.
-    soc_margin : float [-]
-        Reserve above ``soc_min`` kept by traction choices (as A-ECMS).
-    control_step_w : float [W], optional
-        Candidate resolution; default the problem's.
+    equivalence_factor: float | None = equivalence_factor_field()
+    penalty: bool = Field(True, description="apply the SOC penalty weight p(x) of fig. 4.1")
+    penalty_exponent: float = Field(3.0, gt=0.0, le=99.0, description="exponent a of p(x) = 1 - x^a [-]")
+    penalty_center_soc: float | None = Field(None, ge=0.0, le=1.0,
+                                             description="SOC_c of the penalty [-] (auto: the window's middle)")
+    soc_margin: float = soc_margin_field()
+    control_step_w: float | None = control_step_field()
+
+
+@register
+class Ecms(OptionsHolder):
+    """ECMS with a constant equivalence factor and the SOC penalty weight (thesis 4.1).
+
+    Options (:class:`EcmsOptions`): ``equivalence_factor`` :math:`s` of eq. 4.4-4.5 (default
+    the CO2-parity factor), ``penalty`` (apply :math:`p(x)`), ``penalty_exponent`` :math:`a`,
+    ``penalty_center_soc`` :math:`SOC_c` (default the window's middle), ``soc_margin`` (reserve
+    above ``soc_min`` kept by traction choices, as A-ECMS), ``control_step_w`` [W].
     """
 
     name = "ecms"
-
-    def __init__(self, equivalence_factor: float | None = None, penalty: bool = True,
-                 penalty_exponent: float = 3.0, penalty_center_soc: float | None = None,
-                 control_step_w: float | None = None, soc_margin: float = 0.002):
-        if not 0 <= soc_margin < 0.5:
-            raise InvalidOptionError(f"soc_margin must be in [0, 0.5), got {soc_margin}")
-        self.soc_margin = float(soc_margin)
-        if equivalence_factor is not None and not (np.isfinite(equivalence_factor) and equivalence_factor >= 0):
-            raise InvalidOptionError(f"equivalence_factor must be >= 0, got {equivalence_factor}")
-        if not penalty_exponent > 0:
-            raise InvalidOptionError(f"penalty_exponent must be > 0, got {penalty_exponent}")
-        self.equivalence_factor = None if equivalence_factor is None else float(equivalence_factor)
-        self.penalty = bool(penalty)
-        self.penalty_exponent = float(penalty_exponent)
-        self.penalty_center_soc = None if penalty_center_soc is None else float(penalty_center_soc)
-        self.control_step_w = control_step_w
-
-    def options(self) -> dict[str, Any]:
-        return {"equivalence_factor": self.equivalence_factor, "penalty": self.penalty,
-                "penalty_exponent": self.penalty_exponent,
-                "penalty_center_soc": self.penalty_center_soc, "soc_margin": self.soc_margin}
+    Options = EcmsOptions
+    opts: EcmsOptions
 
     def solve(self, problem: TripProblem, *, started: float | None = None):
         t0 = time.perf_counter() if started is None else started
-        tab = problem.table(self.control_step_w)
-        chem = problem_chem(problem, tab)
-        s = co2_parity_equivalence_factor(problem) if self.equivalence_factor is None else self.equivalence_factor
-        c = 0.5 * (problem.soc_min + problem.soc_max) if self.penalty_center_soc is None else self.penalty_center_soc
+        o = self.opts
+        tab = problem.table(o.control_step_w)
+        chem = chemical_power_table_w(problem, tab)
+        s = co2_parity_equivalence_factor(problem) if o.equivalence_factor is None else o.equivalence_factor
+        c = 0.5 * (problem.soc_min + problem.soc_max) if o.penalty_center_soc is None else o.penalty_center_soc
         half = 0.5 * (problem.soc_max - problem.soc_min)
         rear = _ecms(problem.powertrain, tab.fuel_rate_g_s, chem, tab.battery_power_w, tab.rear_power_w,
                      tab.count, tab.kind, problem.steps.dt_s, problem.soc_init,
-                     problem.soc_min + self.soc_margin, problem.soc_max, s, problem.vehicle.fuel_lhv_j_per_g, self.penalty, c, half,
-                     self.penalty_exponent)
+                     problem.soc_min + o.soc_margin, problem.soc_max, s, problem.vehicle.fuel_lhv_j_per_g,
+                     o.penalty, c, half, o.penalty_exponent)
         opts = self.options()
         opts["equivalence_factor"] = s
         opts["penalty_center_soc"] = c
         return replay(problem, rear, strategy=self.name, table=tab, started=t0, options=opts,
                       extras={"equivalence_factor": s})
-
-
-@register("ecms")
-def _make(**options: Any) -> Ecms:
-    return Ecms(**options)

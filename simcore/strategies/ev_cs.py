@@ -20,10 +20,10 @@ from __future__ import annotations
 
 import math
 import time
-from typing import Any
 
 import numpy as np
 from numba import njit
+from pydantic import Field
 
 from simcore.components import layout as L
 from simcore.components.battery import battery_current_a
@@ -37,14 +37,15 @@ from simcore.powertrain import (
     max_candidates,
     step_setup,
 )
-from simcore.simulate import StepDemand, TripProblem, replay, step_soc
+from simcore.problem import StepDemand, TripProblem, replay, step_soc
 from simcore.strategies._kernels import (
-    chemical_power_w,
     co2_parity_equivalence_factor,
     ecms_pick,
+    nominal_ocv_v,
     power_window_w,
 )
-from simcore.strategies.base import register
+from simcore.strategies._options import control_step_field
+from simcore.strategies.base import OptionsHolder, StrategyOptions, register
 
 
 @njit(cache=True)
@@ -114,55 +115,37 @@ def _ev_cs(pt, v_mps, p_demand_w, dt, soc0, soc_min, soc_max, soc_cs, s0, k_cs, 
     return choice, kind, shortfall, p_met
 
 
-class EvCs:
-    """EV/CS baseline (see module docstring)."""
+class EvCsOptions(StrategyOptions):
+    """Options of :class:`EvCs`."""
+
+    cs_margin: float = Field(0.01, ge=0.0, lt=0.5,
+                             description="SOC above soc_min at which charge sustaining starts [-]")
+    cs_gain: float = Field(50.0, ge=0.0, le=10_000.0,
+                           description="proportional SOC feedback gain of the CS mode on s [-]")
+    control_step_w: float | None = control_step_field()
+
+
+@register
+class EvCs(OptionsHolder):
+    """EV/CS: all-electric until SOC reaches soc_min, then charge sustaining (thesis 4.4)."""
 
     name = "ev_cs"
-
-    def __init__(self, cs_margin: float = 0.01, cs_gain: float = 50.0, control_step_w: float | None = None):
-        if not 0 <= cs_margin < 0.5:
-            raise ValueError(f"cs_margin must be in [0, 0.5), got {cs_margin}")
-        self.cs_margin = float(cs_margin)
-        self.cs_gain = float(cs_gain)
-        self.control_step_w = control_step_w
-
-    def options(self) -> dict[str, Any]:
-        return {"cs_margin": self.cs_margin, "cs_gain": self.cs_gain}
+    Options = EvCsOptions
+    opts: EvCsOptions
 
     def solve(self, problem: TripProblem, *, started: float | None = None):
         t0 = time.perf_counter() if started is None else started
+        o = self.opts
         veh = problem.vehicle
-        step_w = problem.control_step_w if self.control_step_w is None else float(self.control_step_w)
+        step_w = problem.control_step_w if o.control_step_w is None else float(o.control_step_w)
         s0 = co2_parity_equivalence_factor(problem)
         steps = problem.steps
         rear, kind, shortfall, p_met = _ev_cs(
             problem.powertrain, steps.speed_mps, steps.wheel_power_demand_w, steps.dt_s,
-            problem.soc_init, problem.soc_min, problem.soc_max, problem.soc_min + self.cs_margin,
-            s0, self.cs_gain, veh.fuel_lhv_j_per_g, nominal_ocv_v(problem), step_w,
+            problem.soc_init, problem.soc_min, problem.soc_max, problem.soc_min + o.cs_margin,
+            s0, o.cs_gain, veh.fuel_lhv_j_per_g, nominal_ocv_v(problem), step_w,
             max_candidates(veh, step_w),
         )
         demand = StepDemand(kind=kind, shortfall_w=shortfall, wheel_power_w=p_met)
         return replay(problem, rear, strategy=self.name, demand=demand, started=t0,
                       options=self.options(), extras={"equivalence_factor_cs": s0})
-
-
-def nominal_ocv_v(problem: TripProblem) -> float:
-    """Pack OCV at the middle of the SOC window: where the ECMS cost weighs battery power."""
-    veh = problem.vehicle
-    return float(np.interp(0.5 * (problem.soc_min + problem.soc_max), veh.ocv_soc, veh.ocv_v))
-
-
-def problem_chem(problem: TripProblem, tab) -> np.ndarray:
-    """Equivalent battery power of every candidate (cached on the problem per table)."""
-    key = ("chem", tab.control_step_w)
-    cache = problem.__dict__.setdefault("_derived", {})
-    if key not in cache:
-        veh = problem.vehicle
-        voc = nominal_ocv_v(problem)
-        cache[key] = np.ascontiguousarray(chemical_power_w(tab.battery_power_w, voc, veh.r_discharge_ohm, veh.r_charge_ohm))
-    return cache[key]
-
-
-@register("ev_cs")
-def _make(**options: Any) -> EvCs:
-    return EvCs(**options)

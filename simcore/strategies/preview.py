@@ -38,15 +38,19 @@ prediction error as future work).
 from __future__ import annotations
 
 import time
-from typing import Any
 
 import numpy as np
+from pydantic import Field
 
 from simcore.cycles import DriveCycle
-from simcore.simulate import InvalidOptionError, TripProblem, replay
-from simcore.strategies.aecms import Aecms, adaptive_ecms
-from simcore.strategies.base import register
-from simcore.strategies.ev_cs import problem_chem
+from simcore.problem import InvalidOptionError, TripProblem, replay
+from simcore.strategies._kernels import (
+    adaptive_ecms,
+    chemical_power_table_w,
+    co2_parity_equivalence_factor,
+)
+from simcore.strategies._options import AdaptiveOptions
+from simcore.strategies.base import OptionsHolder, register
 
 
 def noisy_preview(cycle: DriveCycle, std_mps: float, corr_s: float, seed: int) -> DriveCycle:
@@ -70,61 +74,42 @@ def horizon_end_steps(time_s: np.ndarray, horizon_s: float) -> np.ndarray:
     return np.minimum(end, t.size - 1).astype(np.int64)
 
 
-class AecmsPreview(Aecms):
-    """Finite-horizon A-ECMS (see module docstring).
+class PreviewOptions(AdaptiveOptions):
+    """Options of :class:`AecmsPreview`: the A-ECMS feedback options plus the preview."""
 
-    Parameters
-    ----------
-    horizon_s : float [s]
-        Prediction length T (0 = plain A-ECMS).
-    kp, equivalence_factor, update_period_s, s_min, s_max, control_step_w, soc_margin
-        As :class:`simcore.strategies.aecms.Aecms`.
-    preview_cycle : DriveCycle, optional
-        Preview profile on the driven cycle's time base; default the driven cycle.
-    preview_noise_std_mps : float [m/s]
-        Standard deviation of the prediction error (0: none).
-    preview_noise_corr_s : float [s]
-        Correlation time of the prediction error.
-    seed : int
-        Seed of the prediction error.
+    horizon_s: float = Field(60.0, ge=0.0, le=3600.0, description="preview horizon T [s] (0: plain A-ECMS)")
+    preview_cycle: DriveCycle | None = Field(None, description="preview profile on the driven cycle's time "
+                                                               "base (Python only; default the driven cycle)")
+    preview_noise_std_mps: float = Field(0.0, ge=0.0, le=20.0,
+                                         description="standard deviation of the preview speed error [m/s]")
+    preview_noise_corr_s: float = Field(30.0, gt=0.0, le=3600.0,
+                                        description="correlation time of the preview speed error [s]")
+    seed: int = Field(0, ge=0, le=2**31 - 1, description="seed of the preview speed error")
+
+
+@register
+class AecmsPreview(OptionsHolder):
+    """Finite-horizon A-ECMS: the SOC error predicted T seconds ahead (thesis 4.3.1).
+
+    Options (:class:`PreviewOptions`): ``horizon_s`` prediction length T (0 = plain A-ECMS);
+    ``kp``, ``equivalence_factor``, ``update_period_s``, ``s_min``, ``s_max``, ``soc_margin``,
+    ``control_step_w`` as ``aecms``; ``preview_cycle`` (Python only) the preview profile on the
+    driven cycle's time base (default the driven cycle); ``preview_noise_std_mps`` [m/s] and
+    ``preview_noise_corr_s`` [s] the prediction error model; ``seed`` its seed.
     """
 
     name = "aecms_preview"
-
-    def __init__(self, horizon_s: float = 60.0, kp: float = 2.0, equivalence_factor: float | None = None,
-                 update_period_s: float = 1.0, s_min: float = 0.0, s_max: float = 20.0,
-                 control_step_w: float | None = None, soc_margin: float = 0.002,
-                 preview_cycle: DriveCycle | None = None,
-                 preview_noise_std_mps: float = 0.0, preview_noise_corr_s: float = 30.0, seed: int = 0):
-        super().__init__(kp=kp, equivalence_factor=equivalence_factor, update_period_s=update_period_s,
-                         s_min=s_min, s_max=s_max, control_step_w=control_step_w, soc_margin=soc_margin)
-        if not (np.isfinite(horizon_s) and horizon_s >= 0):
-            raise InvalidOptionError(f"horizon_s must be >= 0 s, got {horizon_s}")
-        if not (np.isfinite(preview_noise_std_mps) and preview_noise_std_mps >= 0):
-            raise InvalidOptionError(f"preview_noise_std_mps must be >= 0, got {preview_noise_std_mps}")
-        if not preview_noise_corr_s > 0:
-            raise InvalidOptionError(f"preview_noise_corr_s must be > 0 s, got {preview_noise_corr_s}")
-        self.horizon_s = float(horizon_s)
-        self.preview_cycle = preview_cycle
-        self.preview_noise_std_mps = float(preview_noise_std_mps)
-        self.preview_noise_corr_s = float(preview_noise_corr_s)
-        self.seed = int(seed)
-
-    def options(self) -> dict[str, Any]:
-        out = super().options()
-        out.update({"horizon_s": self.horizon_s,
-                    "preview_cycle": None if self.preview_cycle is None else self.preview_cycle.name,
-                    "preview_noise_std_mps": self.preview_noise_std_mps,
-                    "preview_noise_corr_s": self.preview_noise_corr_s, "seed": self.seed})
-        return out
+    Options = PreviewOptions
+    opts: PreviewOptions
 
     def _preview_problem(self, problem: TripProblem) -> TripProblem:
-        base = problem.cycle if self.preview_cycle is None else self.preview_cycle
+        o = self.opts
+        base = problem.cycle if o.preview_cycle is None else o.preview_cycle
         if base.time_s.shape != problem.cycle.time_s.shape or not np.allclose(base.time_s, problem.cycle.time_s):
             raise InvalidOptionError("preview_cycle must share the driven cycle's time base (same time_s)")
-        if self.preview_noise_std_mps > 0:
-            base = noisy_preview(base, self.preview_noise_std_mps, self.preview_noise_corr_s, self.seed)
-        elif self.preview_cycle is None:
+        if o.preview_noise_std_mps > 0:
+            base = noisy_preview(base, o.preview_noise_std_mps, o.preview_noise_corr_s, o.seed)
+        elif o.preview_cycle is None:
             return problem
         return TripProblem.create(base, problem.vehicle, soc_init=problem.soc_init, soc_min=problem.soc_min,
                                   soc_max=problem.soc_max, grid_co2_g_per_kwh=problem.grid_co2_g_per_kwh,
@@ -132,21 +117,22 @@ class AecmsPreview(Aecms):
 
     def solve(self, problem: TripProblem, *, started: float | None = None):
         t0 = time.perf_counter() if started is None else started
-        tab = problem.table(self.control_step_w)
-        chem = problem_chem(problem, tab)
+        o = self.opts
+        tab = problem.table(o.control_step_w)
+        chem = chemical_power_table_w(problem, tab)
         prev = self._preview_problem(problem)
-        ptab = prev.table(self.control_step_w)
-        pchem = problem_chem(prev, ptab)
-        s0 = self._s0(problem)
-        h_end = horizon_end_steps(problem.cycle.time_s, self.horizon_s)
+        ptab = prev.table(o.control_step_w)
+        pchem = chemical_power_table_w(prev, ptab)
+        s0 = co2_parity_equivalence_factor(problem) if o.equivalence_factor is None else o.equivalence_factor
+        h_end = horizon_end_steps(problem.cycle.time_s, o.horizon_s)
         d_now = np.asarray(problem.cycle.distance_m, dtype=float)[:-1]
         d_prev = np.asarray(prev.cycle.distance_m, dtype=float)
         k = np.arange(h_end.size)
         ref_end = problem.soc_ref(d_now + d_prev[h_end] - d_prev[k])
         rear, s_used = adaptive_ecms(
             problem.powertrain, tab.fuel_rate_g_s, chem, tab.battery_power_w, tab.rear_power_w,
-            tab.count, tab.kind, problem.steps.dt_s, problem.soc_init, problem.soc_min + self.soc_margin, problem.soc_max,
-            s0, self.kp, problem.vehicle.fuel_lhv_j_per_g, self.update_period_s, self.s_min, self.s_max,
+            tab.count, tab.kind, problem.steps.dt_s, problem.soc_init, problem.soc_min + o.soc_margin, problem.soc_max,
+            s0, o.kp, problem.vehicle.fuel_lhv_j_per_g, o.update_period_s, o.s_min, o.s_max,
             ref_end, h_end, ptab.fuel_rate_g_s, pchem, ptab.battery_power_w, ptab.count, ptab.kind,
             prev.steps.dt_s,
         )
@@ -154,8 +140,3 @@ class AecmsPreview(Aecms):
         opts["equivalence_factor"] = s0
         return replay(problem, rear, strategy=self.name, table=tab, started=t0, options=opts,
                       extras={"equivalence_factor": s_used, "equivalence_factor_final": float(s_used[-1])})
-
-
-@register("aecms_preview")
-def _make(**options: Any) -> AecmsPreview:
-    return AecmsPreview(**options)

@@ -9,9 +9,9 @@ import pytest
 
 from simcore.co2 import grid_energy_j, trip_co2
 from simcore.cycles import DriveCycle, load_cycle
-from simcore.simulate import TripProblem, replay, step_soc
+from simcore.problem import TripProblem, replay, step_soc
 from simcore.strategies import get_strategy
-from simcore.strategies.dp import terminal_cost_g
+from simcore.strategies._kernels import terminal_cost_g
 from simcore.strategies.dp_reference import reference_dp
 
 # Stated discretisation error of the default DP (1401 SOC points, 1000 W) against the causal

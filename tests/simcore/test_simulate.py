@@ -135,15 +135,20 @@ def test_result_series_shapes(udds6):
 def test_lazy_ev_cs_equals_choosing_from_the_full_table():
     """EV/CS evaluates candidates only where its rule needs them; the choice must equal the
     rule applied to the full candidate table (a plain Python loop here)."""
-    from simcore.simulate import step_soc
-    from simcore.strategies._kernels import co2_parity_equivalence_factor, ecms_pick, power_window_w
-    from simcore.strategies.ev_cs import EvCs, problem_chem
+    from simcore.problem import step_soc
+    from simcore.strategies._kernels import (
+        chemical_power_table_w,
+        co2_parity_equivalence_factor,
+        ecms_pick,
+        power_window_w,
+    )
+    from simcore.strategies.ev_cs import EvCs
 
     cyc = load_cycle("udds").repeat(2)
     problem = TripProblem.create(cyc, soc_init=0.40)  # reaches charge sustaining early
     lazy = EvCs().solve(problem)
     tab = problem.table()
-    chem = problem_chem(problem, tab)
+    chem = chemical_power_table_w(problem, tab)
     pt, dt = problem.powertrain, problem.steps.dt_s
     s0 = co2_parity_equivalence_factor(problem)
     soc_cs = problem.soc_min + 0.01

@@ -1,0 +1,406 @@
+"""The trip problem, the strategy result and the replay every strategy shares.
+
+A strategy (:mod:`simcore.strategies`) reads a :class:`TripProblem` (the cycle, the vehicle,
+the SOC window and each step's demand and candidate controls, computed once), chooses one
+control per step, and hands the choices to :func:`replay`, which runs them through the model
+again, step by step, to produce every power flow, the SOC, the losses and the totals
+(:class:`StrategyResult`). All strategies share the SOC update (:func:`step_soc`), so what a
+strategy predicted is what the replay gives.
+
+This module imports no strategy; :mod:`simcore.simulate` (the driver that picks a strategy by
+name) and every strategy import it.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from functools import cached_property
+from typing import Any
+
+import numpy as np
+from numba import njit
+
+from simcore.co2 import Co2Totals, trip_co2
+from simcore.components import layout as L
+from simcore.components.battery import battery_current_a, ocv_v, soc_after
+from simcore.cycles import DriveCycle
+from simcore.powertrain import (
+    FLOW_FIELDS,
+    N_FLOW,
+    CandidateTable,
+    TripSteps,
+    braking_flows,
+    build_candidates,
+    powertrain_of,
+    traction_flows,
+    trip_steps,
+)
+from simcore.vehicle import Vehicle, load_vehicle
+
+
+class InvalidOptionError(ValueError):
+    """A run option out of range (SOC bounds, gains, grid sizes...)."""
+
+
+@njit(cache=True)
+def _soc_limited_power_w(pt, soc: float, soc_max: float, dt: float) -> float:
+    """Terminal power [W] (<= 0) that brings the SOC exactly to ``soc_max`` in ``dt``."""
+    i = (soc - soc_max) * pt[L.CAPACITY_C] / dt  # <= 0 (charging)
+    voc = ocv_v(pt, soc)
+    return voc * i - i * i * pt[L.R_CHARGE_OHM]
+
+
+@njit(cache=True)
+def step_soc(pt, kind: int, battery_w: float, soc: float, dt: float, soc_max: float) -> float:
+    """SOC after one step with the candidate's battery power.
+
+    Regeneration (braking and standstill steps) is cut back so that the SOC stops at
+    ``soc_max`` and the charge current stays within its limit; the friction brakes take the
+    rest. Traction candidates are used as they are (strategies exclude those that would leave
+    the window).
+    """
+    p = battery_w
+    if kind != 2 and p < 0.0:
+        p_lim = _soc_limited_power_w(pt, soc, soc_max, dt)
+        voc = ocv_v(pt, soc)
+        i_lim = -pt[L.BATT_MAX_CHARGE_A]
+        p_i = voc * i_lim - i_lim * i_lim * pt[L.R_CHARGE_OHM]
+        if p_i > p_lim:
+            p_lim = p_i
+        if p < p_lim:
+            p = p_lim
+    s, _ = soc_after(pt, soc, p, dt)
+    return s
+
+
+@njit(cache=True)
+def _replay(pt, speed, p_wheel, kind, rear_w, dt, soc0, soc_max):
+    n = speed.shape[0]
+    flows = np.zeros((n, N_FLOW))
+    soc = np.empty(n + 1)
+    current = np.zeros(n)
+    batt_loss = np.zeros(n)
+    regen_cut = np.zeros(n, dtype=np.bool_)
+    tmp = np.zeros(N_FLOW)
+    soc[0] = soc0
+    for k in range(n):
+        s = soc[k]
+        if kind[k] == 2:
+            traction_flows(pt, speed[k], p_wheel[k], rear_w[k], tmp)
+            p_b = tmp[1]
+        else:
+            v = speed[k] if kind[k] == 1 else 0.0
+            pw = p_wheel[k] if kind[k] == 1 else 0.0
+            braking_flows(pt, v, pw, 1.0, tmp)
+            p_b = tmp[1]
+            if p_b < 0.0:
+                target = step_soc(pt, 1, p_b, s, dt[k], soc_max)
+                full, _ = soc_after(pt, s, p_b, dt[k])
+                if full > target + 1e-15:
+                    # find the regeneration scale whose battery power lands on the limit
+                    p_lim = _soc_limited_power_w(pt, s, soc_max, dt[k])
+                    voc = ocv_v(pt, s)
+                    i_lim = -pt[L.BATT_MAX_CHARGE_A]
+                    p_i = voc * i_lim - i_lim * i_lim * pt[L.R_CHARGE_OHM]
+                    if p_i > p_lim:
+                        p_lim = p_i
+                    lo = 0.0
+                    hi = 1.0
+                    for _ in range(60):
+                        mid = 0.5 * (lo + hi)
+                        braking_flows(pt, v, pw, mid, tmp)
+                        if tmp[1] < p_lim:
+                            hi = mid
+                        else:
+                            lo = mid
+                    braking_flows(pt, v, pw, lo, tmp)
+                    p_b = tmp[1]
+                    regen_cut[k] = True
+        i = battery_current_a(ocv_v(pt, s), pt[L.R_DISCHARGE_OHM], pt[L.R_CHARGE_OHM], p_b)
+        current[k] = i
+        r = pt[L.R_DISCHARGE_OHM] if p_b > 0.0 else pt[L.R_CHARGE_OHM]
+        batt_loss[k] = i * i * r
+        soc[k + 1] = s - i * dt[k] / pt[L.CAPACITY_C]
+        for f in range(N_FLOW):
+            flows[k, f] = tmp[f]
+    return flows, soc, current, batt_loss, regen_cut
+
+
+def soc_window(
+    vehicle: Vehicle,
+    *,
+    soc_init: float | None = None,
+    soc_min: float | None = None,
+    soc_max: float | None = None,
+) -> tuple[float, float, float]:
+    """The SOC window of a run, ``(soc_init, soc_min, soc_max)`` [-], checked.
+
+    The one place where the window's defaults and rules live: missing bounds come from the
+    vehicle (``soc_max`` and ``soc_min`` of its battery section, 0.95 and 0.25 for the
+    Challenge X, thesis 4.2.2), a missing ``soc_init`` is ``soc_max``; the window must satisfy
+    ``0 <= soc_min < soc_init <= soc_max <= 1`` and lie inside the battery's OCV table.
+
+    Raises
+    ------
+    InvalidOptionError
+        The message names the bounds and their values.
+    """
+    smax = vehicle.soc_max if soc_max is None else float(soc_max)
+    sinit = smax if soc_init is None else float(soc_init)
+    smin = vehicle.soc_min if soc_min is None else float(soc_min)
+    if not (0.0 <= smin < sinit <= smax <= 1.0):
+        raise InvalidOptionError(
+            f"SOC bounds must satisfy 0 <= soc_min < soc_init <= soc_max <= 1; got "
+            f"soc_min={smin}, soc_init={sinit}, soc_max={smax}"
+        )
+    if smin < vehicle.ocv_soc[0] or smax > vehicle.ocv_soc[-1]:
+        raise InvalidOptionError(
+            f"SOC window [{smin}, {smax}] outside the battery's OCV table "
+            f"[{float(vehicle.ocv_soc[0])}, {float(vehicle.ocv_soc[-1])}]"
+        )
+    return sinit, smin, smax
+
+
+@dataclass(frozen=True)
+class StepDemand:
+    """Per step: kind (0 standstill, 1 braking, 2 traction), the wheel power the powertrain
+    meets [W] and the shortfall it cannot give [W]."""
+
+    kind: np.ndarray
+    shortfall_w: np.ndarray
+    wheel_power_w: np.ndarray
+
+
+@dataclass
+class TripProblem:
+    """One trip for one vehicle, with everything the strategies need, computed once.
+
+    Parameters
+    ----------
+    cycle : DriveCycle
+        The velocity (and grade) the vehicle follows.
+    vehicle : Vehicle
+    soc_init, soc_min, soc_max : float [-]
+        Initial SOC and the window (defaults: the vehicle's 0.95 and 0.25, thesis 4.2.2).
+    grid_co2_g_per_kwh : float [g/kWh]
+        Grid intensity at the wall (default: the vehicle file's 567 g/kWh, thesis 3.3).
+    control_step_w : float [W]
+        Resolution of the rear-axle power candidates shared by ECMS-type strategies.
+    """
+
+    cycle: DriveCycle
+    vehicle: Vehicle
+    soc_init: float
+    soc_min: float
+    soc_max: float
+    grid_co2_g_per_kwh: float
+    control_step_w: float = 1000.0
+    _tables: dict[float, CandidateTable] = field(default_factory=dict, repr=False)
+
+    @classmethod
+    def create(
+        cls,
+        cycle: DriveCycle,
+        vehicle: Vehicle | str | None = None,
+        *,
+        soc_init: float | None = None,
+        soc_min: float | None = None,
+        soc_max: float | None = None,
+        grid_co2_g_per_kwh: float | None = None,
+        control_step_w: float = 1000.0,
+    ) -> TripProblem:
+        veh = vehicle if isinstance(vehicle, Vehicle) else load_vehicle(vehicle or "challenge_x_phev")
+        sinit, smin, smax = soc_window(veh, soc_init=soc_init, soc_min=soc_min, soc_max=soc_max)
+        grid = veh.spec.grid.co2_kg_per_kwh * 1000.0 if grid_co2_g_per_kwh is None else float(grid_co2_g_per_kwh)
+        if not (grid >= 0.0 and np.isfinite(grid)):
+            raise InvalidOptionError(f"grid_co2_g_per_kwh must be >= 0, got {grid_co2_g_per_kwh}")
+        if not (control_step_w > 0 and np.isfinite(control_step_w)):
+            raise InvalidOptionError(f"control_step_w must be > 0 W, got {control_step_w}")
+        if cycle.n_steps < 1:
+            raise InvalidOptionError("the cycle needs at least two samples")
+        return cls(cycle=cycle, vehicle=veh, soc_init=sinit, soc_min=smin, soc_max=smax,
+                   grid_co2_g_per_kwh=grid, control_step_w=float(control_step_w))
+
+    @cached_property
+    def powertrain(self) -> np.ndarray:
+        return powertrain_of(self.vehicle)
+
+    @cached_property
+    def steps(self) -> TripSteps:
+        return trip_steps(self.cycle, self.vehicle)
+
+    def table(self, control_step_w: float | None = None) -> CandidateTable:
+        """The candidate table at a control resolution (cached per resolution)."""
+        step = self.control_step_w if control_step_w is None else float(control_step_w)
+        if step not in self._tables:
+            self._tables[step] = build_candidates(self.steps, self.vehicle, step)
+        return self._tables[step]
+
+    @property
+    def trip_distance_m(self) -> float:
+        return self.steps.trip_distance_m
+
+    def soc_ref(self, distance_m: np.ndarray) -> np.ndarray:
+        """Linear reference SOC in distance, thesis eq. 4.6 [-]."""
+        d = self.trip_distance_m
+        dist = np.asarray(distance_m, dtype=float)
+        frac = np.clip(dist / d, 0.0, 1.0) if d > 0 else np.zeros_like(dist)
+        return self.soc_init - frac * (self.soc_init - self.soc_min)
+
+    @property
+    def fuel_co2_g_per_g(self) -> float:
+        return self.vehicle.fuel_co2_g_per_g
+
+    @property
+    def grid_co2_g_per_j(self) -> float:
+        return self.grid_co2_g_per_kwh / 3.6e6
+
+
+@dataclass(frozen=True)
+class StrategyResult:
+    """What a strategy did over a trip: per-step power flows, SOC, totals.
+
+    Per-sample arrays (length n = cycle samples): ``time_s``, ``distance_m``, ``speed_mps``,
+    ``grade``, ``soc``, ``soc_ref``. Per-step arrays (length n-1, step k from sample k to
+    k+1): every field of :data:`simcore.powertrain.FLOW_FIELDS` plus ``battery_current_a``,
+    ``battery_loss_w``, ``wheel_power_w``, ``shortfall_w``.
+    """
+
+    strategy: str
+    cycle: str
+    time_s: np.ndarray
+    distance_m: np.ndarray
+    speed_mps: np.ndarray
+    grade: np.ndarray
+    soc: np.ndarray
+    soc_ref: np.ndarray
+    steps: dict[str, np.ndarray]
+    co2: Co2Totals
+    shortfall_steps: int
+    shortfall_energy_j: float
+    compute_time_s: float
+    options: dict[str, Any]
+    extras: dict[str, Any]
+
+    @property
+    def soc_initial(self) -> float:
+        return float(self.soc[0])
+
+    @property
+    def soc_final(self) -> float:
+        return float(self.soc[-1])
+
+    @property
+    def soc_ref_mse(self) -> float:
+        """Mean squared error of SOC against the eq. 4.6 reference, over the samples [-]."""
+        return float(np.mean((self.soc - self.soc_ref) ** 2))
+
+    def summary(self) -> dict[str, Any]:
+        """The JSON-friendly headline of a run (edge units: gal, kWh, g/mi)."""
+        out: dict[str, Any] = {
+            "cycle": self.cycle,
+            "strategy": self.strategy,
+            "distance_m": float(self.distance_m[-1]),
+            "duration_s": float(self.time_s[-1] - self.time_s[0]),
+        }
+        out.update(self.co2.as_dict())
+        out.update(
+            {
+                "soc_initial": self.soc_initial,
+                "soc_final": self.soc_final,
+                "soc_ref_mse": self.soc_ref_mse,
+                "shortfall_steps": self.shortfall_steps,
+                "shortfall_energy_j": self.shortfall_energy_j,
+                "compute_time_s": self.compute_time_s,
+            }
+        )
+        out["options"] = dict(self.options)
+        for key, value in self.extras.items():
+            if not isinstance(value, np.ndarray):
+                out[key] = value
+        return out
+
+    def trace_columns(self) -> dict[str, np.ndarray]:
+        """Per-step series for ``--trace`` (step k reported at its start time)."""
+        s = self.steps
+        return {
+            "time_s": self.time_s[:-1],
+            "speed_mps": self.speed_mps[:-1],
+            "grade": self.grade[:-1],
+            "soc": self.soc[:-1],
+            "engine_power_w": s["engine_power_w"],
+            "motor_power_w": s["motor_power_w"],
+            "battery_power_w": s["battery_power_w"],
+            "fuel_rate_g_s": s["fuel_rate_g_s"],
+            "brake_power_w": s["brake_power_w"],
+            "bas_elec_w": s["bas_elec_w"],
+            "gear": s["gear"],
+        }
+
+
+def replay(
+    problem: TripProblem,
+    rear_power_w: np.ndarray,
+    *,
+    strategy: str,
+    table: CandidateTable | None = None,
+    demand: StepDemand | None = None,
+    started: float | None = None,
+    options: dict[str, Any] | None = None,
+    extras: dict[str, Any] | None = None,
+) -> StrategyResult:
+    """Run chosen controls through the model and assemble the :class:`StrategyResult`.
+
+    ``rear_power_w[k]`` is the chosen rear-axle wheel power of each traction step (ignored on
+    standstill and braking steps). The battery power of traction steps is recomputed from
+    the physics, so the result does not depend on how a strategy stored its table. The
+    steps' kind, met demand and shortfall come from ``demand`` (a strategy that evaluated
+    candidates itself) or from ``table`` (default: the problem's table).
+    """
+    t0 = time.perf_counter() if started is None else started
+    steps = problem.steps
+    if demand is None:
+        tab = table if table is not None else problem.table()
+        demand = StepDemand(kind=tab.kind, shortfall_w=tab.shortfall_w, wheel_power_w=tab.wheel_power_w)
+    pt = problem.powertrain
+    rear = np.ascontiguousarray(rear_power_w, dtype=float)
+    flows, soc, current, loss, regen_cut = _replay(
+        pt, steps.speed_mps, demand.wheel_power_w, demand.kind, rear, steps.dt_s,
+        problem.soc_init, problem.soc_max,
+    )
+    cyc = problem.cycle
+    step_arrays = {name: flows[:, i] for i, name in enumerate(FLOW_FIELDS)}
+    step_arrays["gear"] = flows[:, FLOW_FIELDS.index("gear")].astype(np.int8)
+    step_arrays["battery_current_a"] = current
+    step_arrays["battery_loss_w"] = loss
+    step_arrays["wheel_power_w"] = demand.wheel_power_w
+    step_arrays["shortfall_w"] = demand.shortfall_w
+    step_arrays["regen_cut"] = regen_cut
+    step_arrays["dt_s"] = steps.dt_s
+    fuel_g = float(np.sum(flows[:, 0] * steps.dt_s))
+    co2 = trip_co2(
+        problem.vehicle, fuel_g=fuel_g, soc_initial=problem.soc_init, soc_final=float(soc[-1]),
+        distance_m=steps.trip_distance_m, grid_co2_g_per_kwh=problem.grid_co2_g_per_kwh,
+    )
+    short = demand.shortfall_w
+    opts = {"soc_init": problem.soc_init, "soc_min": problem.soc_min, "soc_max": problem.soc_max,
+            "grid_co2_g_per_kwh": problem.grid_co2_g_per_kwh, "vehicle": problem.vehicle.id}
+    opts.update(options or {})
+    return StrategyResult(
+        strategy=strategy,
+        cycle=cyc.name,
+        time_s=np.asarray(cyc.time_s),
+        distance_m=np.asarray(cyc.distance_m),
+        speed_mps=np.asarray(cyc.speed_mps),
+        grade=np.asarray(cyc.grade),
+        soc=soc,
+        soc_ref=problem.soc_ref(cyc.distance_m),
+        steps=step_arrays,
+        co2=co2,
+        shortfall_steps=int(np.count_nonzero(short > 0)),
+        shortfall_energy_j=float(np.sum(short * steps.dt_s)),
+        compute_time_s=time.perf_counter() - t0,
+        options=opts,
+        extras=extras or {},
+    )

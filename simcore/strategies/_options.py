@@ -1,0 +1,53 @@
+"""Option fields several strategies declare (one definition, so their bounds agree).
+
+Each strategy's options model (:class:`simcore.strategies.base.StrategyOptions`) is in its
+own module; the fields here are the ones shared by name, with the same bounds and meaning
+everywhere (a test checks that every shared name agrees across the registry).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from pydantic import Field, model_validator
+
+from simcore.strategies.base import StrategyOptions
+
+CONTROL_STEP_MIN_W = 100.0
+CONTROL_STEP_MAX_W = 20_000.0
+
+
+def control_step_field(default: float | None = None) -> Any:
+    return Field(default, ge=CONTROL_STEP_MIN_W, le=CONTROL_STEP_MAX_W,
+                 description="control resolution of the rear-axle power candidates [W] "
+                             "(auto: the trip problem's, 1000 W)")
+
+
+def soc_margin_field() -> Any:
+    return Field(0.002, ge=0.0, lt=0.5,
+                 description="SOC reserve above soc_min that traction choices keep [-] "
+                             "(for the accessory drain at standstill)")
+
+
+def equivalence_factor_field() -> Any:
+    return Field(None, ge=0.0, le=100.0,
+                 description="equivalence factor s (initial s0 for A-ECMS) [-] (auto: the CO2-parity factor)")
+
+
+class AdaptiveOptions(StrategyOptions):
+    """The SOC-feedback options of A-ECMS and its finite-horizon variant (thesis eq. 4.7)."""
+
+    kp: float = Field(2.0, ge=0.0, le=1000.0, description="SOC feedback gain of eq. 4.7 [-] (thesis 2)")
+    equivalence_factor: float | None = equivalence_factor_field()
+    update_period_s: float = Field(1.0, gt=0.0, le=3600.0,
+                                   description="how often s is recomputed while moving [s] (thesis 1)")
+    s_min: float = Field(0.0, ge=0.0, le=100.0, description="lower clip of s [-]")
+    s_max: float = Field(20.0, gt=0.0, le=100.0, description="upper clip of s [-]")
+    soc_margin: float = soc_margin_field()
+    control_step_w: float | None = control_step_field()
+
+    @model_validator(mode="after")
+    def _clip_order(self) -> AdaptiveOptions:
+        if not self.s_min < self.s_max:
+            raise ValueError(f"need s_min < s_max, got s_min={self.s_min}, s_max={self.s_max}")
+        return self
