@@ -38,7 +38,7 @@ def load_catalogue() -> dict:
     from gis.regions import list_regions, load_region
     from gis.routing import snapper
     from simcore.cycles import list_cycles
-    from simcore.strategies import get_strategy, list_strategies
+    from simcore.strategies import strategy_catalogue
     from simcore.vehicle import list_vehicles, load_vehicle
 
     regions = {}
@@ -48,12 +48,7 @@ def load_catalogue() -> dict:
         regions[name] = region.summary()
     vehicles = {vid: load_vehicle(vid).summary() for vid in list_vehicles()}
     cycles = {c["name"]: c for c in list_cycles()}
-    strategies = {}
-    for name in list_strategies():
-        try:
-            strategies[name] = get_strategy(name).options()
-        except Exception:  # noqa: BLE001 -- listed with no defaults rather than hidden
-            strategies[name] = {}
+    strategies = {entry["name"]: entry for entry in strategy_catalogue()}
     return {"regions": regions, "vehicles": vehicles, "cycles": cycles, "strategies": strategies}
 
 

@@ -6,9 +6,9 @@ Points are ``{lat_deg, lon_deg}`` objects (WGS84 degrees). Non-SI units (``kwh``
 
 from __future__ import annotations
 
-from typing import Any, Literal
+from typing import TYPE_CHECKING, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+from pydantic import BaseModel, ConfigDict, Field, create_model, field_validator, model_validator
 
 from app.services.presets import KINNEAR_RD, NORTH_BROADWAY
 
@@ -36,17 +36,40 @@ class LatLon(Strict):
         return (self.lat_deg, self.lon_deg)
 
 
-class StrategyOptions(Strict):
-    """Tuning shared by the strategies; each strategy takes only the options it knows."""
+def _strategy_option_fields() -> dict[str, Any]:
+    """One optional request field per strategy option, with the bounds and help of the
+    strategy's own options model (:func:`simcore.strategies.option_fields`)."""
+    from simcore.strategies import option_fields
 
-    kp: float | None = Field(None, ge=0, le=1000, description="A-ECMS SOC feedback gain [-] (aecms, aecms_preview; default 2)")
-    horizon_s: float | None = Field(None, ge=0, le=3600, description="preview horizon [s] (aecms_preview; default 60)")
-    equivalence_factor: float | None = Field(None, gt=0, le=100, description="ECMS equivalence factor s [-] (ecms)")
-    preview_noise_std_mps: float | None = Field(None, ge=0, le=20, description="std of the preview speed error [m/s] (aecms_preview)")
-    seed: int | None = Field(None, ge=0, le=2**31 - 1, description="seed of the preview noise and the velocity model")
-    soc_points: int | None = Field(None, ge=3, le=100_000, description="DP SOC grid points (dp; default 1401). soc_points x steps must stay within the DP memory budget")
-    control_step_w: float | None = Field(None, ge=100, le=20_000, description="control resolution of the power split [W] (default 1000)")
+    out: dict[str, Any] = {}
+    for name, f in option_fields().items():
+        bounds = {b: getattr(m, b) for m in f.field.metadata for b in ("ge", "gt", "le", "lt") if hasattr(m, b)}
+        text = f.help()
+        if name == "soc_points":
+            text += ". soc_points x steps must stay within the DP memory budget"
+        elif name == "seed":
+            text += "; plans: also the velocity model's signal rule"
+        out[name] = (f.type | None, Field(None, description=text, **bounds))
+    return out
+
+
+if TYPE_CHECKING:
+    _StrategyOptionFields = Strict
+else:
+    _StrategyOptionFields = create_model("StrategyOptionFields", __base__=Strict, **_strategy_option_fields())
+
+
+class StrategyOptions(_StrategyOptionFields):
+    """Tuning of the strategies (generated from each strategy's options model: every option
+    is given flat and passed to the requested strategies that take it), plus the SOC window,
+    vehicle and grid of the run."""
+
     soc_init: float | None = Field(None, ge=0, le=1, description="initial SOC [-] (default the vehicle's 0.95)")
+
+    def strategy_option(self, name: str) -> Any:
+        """A strategy option's value (None: not given); the fields are generated, so mypy
+        does not see them as attributes."""
+        return getattr(self, name, None)
     soc_min: float | None = Field(None, ge=0, le=1, description="lowest SOC [-] (default the vehicle's 0.25)")
     vehicle: str = Field("challenge_x_phev", max_length=100, description="vehicle id (GET /v1/vehicles)")
     grid_co2_g_per_kwh: float | None = Field(None, ge=0, le=5000, description="grid CO2 intensity at the wall [g/kWh] (default 567)")
@@ -64,10 +87,13 @@ class StrategyOptions(Strict):
 
     @model_validator(mode="after")
     def _soc(self):
-        si = 0.95 if self.soc_init is None else self.soc_init
-        sm = 0.25 if self.soc_min is None else self.soc_min
-        if not sm < si:
-            raise ValueError(f"invalid SOC bounds: soc_min ({sm}) must be below soc_init ({si})")
+        # the rules and the vehicle's defaults live in simcore.problem.soc_window (one place)
+        from simcore.problem import soc_window
+        from simcore.vehicle import list_vehicles, load_vehicle
+
+        if self.vehicle not in list_vehicles():  # catalogue ids only; unknown ones are reported where used
+            return self
+        soc_window(load_vehicle(self.vehicle), soc_init=self.soc_init, soc_min=self.soc_min)
         return self
 
 
@@ -315,9 +341,23 @@ class RegionInfo(BaseModel):
     has_dem: bool
 
 
+class StrategyOptionInfo(BaseModel):
+    """One option of a strategy: type, default (null: computed, see the description), bounds."""
+
+    model_config = ConfigDict(extra="allow")
+    type: Literal["float", "int", "bool", "str"]
+    default: Any = None
+    description: str | None = None
+    ge: float | None = None
+    gt: float | None = None
+    le: float | None = None
+    lt: float | None = None
+
+
 class StrategyInfo(BaseModel):
     name: str
-    options: dict[str, Any]
+    summary: str = Field(description="what the strategy does, in one line")
+    options: dict[str, StrategyOptionInfo]
 
 
 class Health(BaseModel):

@@ -34,6 +34,8 @@ from typing import Any
 import numpy as np
 
 from simcore.cycles import DriveCycle, load_cycle
+from simcore.problem import InvalidOptionError
+from simcore.strategies import option_fields, options_taken, parse_options, strategy_spec
 from simcore.units import J_PER_KWH, M_PER_MI
 
 # --------------------------------------------------------------------------------------------
@@ -41,6 +43,7 @@ from simcore.units import J_PER_KWH, M_PER_MI
 # --------------------------------------------------------------------------------------------
 
 #: Every key a run point may carry, with its default (None = the strategy's / vehicle's own).
+#: The strategy options are every registered strategy's (:func:`simcore.strategies.option_fields`).
 POINT_DEFAULTS: dict[str, Any] = {
     "study": "",  # free label, not used in the computation
     "cycle": "udds",  # bundled cycle, "trace:<stem>" or "route:<name>"
@@ -49,13 +52,7 @@ POINT_DEFAULTS: dict[str, Any] = {
     "target_distance_mi": None,  # if set, repeat = round(target / one pass), overrides repeat
     "use_grade": True,  # False: grade set to zero
     "strategy": "aecms",
-    "kp": None,
-    "horizon_s": None,
-    "preview_noise_std_mps": None,
-    "seed": None,
-    "equivalence_factor": None,
-    "soc_points": None,
-    "control_step_w": None,
+    **{name: None for name in option_fields()},  # each strategy's options (None: its default)
     "vehicle": "challenge_x_phev",
     "pack_kwh": None,  # nominal pack energy (simcore.variants.with_battery_energy); None = as built
     "soc_init": None,
@@ -64,15 +61,8 @@ POINT_DEFAULTS: dict[str, Any] = {
     "fail": False,  # testing aid: raise inside the run (a failing grid point)
 }
 
-#: Which strategy takes which point option (others are recorded but not passed).
-STRATEGY_OPTIONS: dict[str, tuple[str, ...]] = {
-    "ev_cs": ("control_step_w",),
-    "ecms": ("equivalence_factor", "control_step_w"),
-    "aecms": ("kp", "equivalence_factor", "control_step_w"),
-    "aecms_preview": ("kp", "horizon_s", "preview_noise_std_mps", "seed", "equivalence_factor",
-                      "control_step_w"),
-    "dp": ("soc_points", "control_step_w"),
-}
+#: Which strategy takes which point option (others are recorded but not passed): the registry's.
+STRATEGY_OPTIONS: dict[str, tuple[str, ...]] = options_taken()
 
 #: Grid intensity at which every row's ``co2_default_grid_g_per_mi`` is reported [g/kWh]
 #: (thesis section 3.3, Argonne 2008 US mix).
@@ -94,12 +84,16 @@ def point(**params: Any) -> dict[str, Any]:
         raise PointError(f"unknown run-point key(s) {', '.join(unknown)}; known: {', '.join(POINT_DEFAULTS)}")
     out = dict(POINT_DEFAULTS)
     out.update(params)
+    try:  # the strategy's options model checks names and bounds (one place)
+        parse_options(out["strategy"], strategy_spec(out["strategy"]).options, strategy_kwargs(out))
+    except (InvalidOptionError, LookupError) as exc:
+        raise PointError(str(exc).strip("'\"")) from None
     return out
 
 
 def strategy_kwargs(params: dict[str, Any]) -> dict[str, Any]:
     """The options of ``params`` that its strategy takes (given ones only)."""
-    names = STRATEGY_OPTIONS.get(params["strategy"], ())
+    names = STRATEGY_OPTIONS.get(params["strategy"], ())  # the registry's (options_taken)
     return {k: params[k] for k in names if params.get(k) is not None}
 
 

@@ -7,6 +7,8 @@ import json
 import sys
 from typing import Any
 
+from app.commands.strategy_flags import add_lazily, add_strategy_flags, strategy_options
+
 
 def latlon(text: str) -> tuple[float, float]:
     try:
@@ -40,21 +42,19 @@ def register(subparsers: Any) -> None:
     p.add_argument("--round-trips", type=int, default=None, help="make it N round trips (velocity and grade reversed)")
     p.add_argument("--no-grade", action="store_true", help="ignore the DEM (grade 0)")
     p.add_argument("--driver", default="typical", help="driver preset: calm, typical, brisk")
-    p.add_argument("--kp", type=float, default=None)
-    p.add_argument("--horizon-s", type=float, default=None)
-    p.add_argument("--equivalence-factor", type=float, default=None)
-    p.add_argument("--preview-noise-std-mps", type=float, default=None)
-    p.add_argument("--seed", type=int, default=None)
-    p.add_argument("--soc-points", type=int, default=None, help="DP SOC grid points")
-    p.add_argument("--control-step-w", type=float, default=None, help="control resolution [W]")
-    p.add_argument("--soc-init", type=float, default=None)
-    p.add_argument("--soc-min", type=float, default=None)
+    p.add_argument("--seed", type=int, default=None,
+                   help="seed of the velocity model's signal rule and of the preview noise")
+    p.add_argument("--control-step-w", type=float, default=None,
+                   help="control resolution of the power split [W] (default 1000)")
+    p.add_argument("--soc-init", type=float, default=None, help="initial SOC [-] (default the vehicle's)")
+    p.add_argument("--soc-min", type=float, default=None, help="lowest SOC [-] (default the vehicle's)")
     p.add_argument("--vehicle", default="challenge_x_phev")
     p.add_argument("--grid-co2-g-per-kwh", type=float, default=None)
     p.add_argument("--compare-routes", action="store_true",
                    help="also show the CO2 of the distance, time and co2 routes side by side")
     p.add_argument("--full-velocity", action="store_true", help="include the full 1 Hz velocity in --json")
     p.add_argument("--json", action="store_true", help="print the whole Plan as JSON")
+    add_lazily(p, lambda q: add_strategy_flags(q, exclude=("seed", "control_step_w")))
     p.set_defaults(func=run)
 
 
@@ -75,12 +75,10 @@ def run(args: argparse.Namespace) -> int:
     opts = PlanOptions(
         region=region, route_cost=args.cost, via=via,
         strategies=[s.strip() for s in args.strategies.split(",") if s.strip()],
-        kp=args.kp, horizon_s=args.horizon_s, equivalence_factor=args.equivalence_factor,
-        preview_noise_std_mps=args.preview_noise_std_mps, seed=args.seed, soc_points=args.soc_points,
-        control_step_w=args.control_step_w, soc_init=args.soc_init, soc_min=args.soc_min,
+        seed=args.seed, control_step_w=args.control_step_w, soc_init=args.soc_init, soc_min=args.soc_min,
         vehicle=args.vehicle, grid_co2_g_per_kwh=args.grid_co2_g_per_kwh, round_trips=round_trips,
         use_grade=not args.no_grade, driver=args.driver, compare_routes=args.compare_routes,
-        full_velocity=args.full_velocity,
+        full_velocity=args.full_velocity, strategy_options=strategy_options(args, exclude=("seed", "control_step_w")),
     )
     tty = sys.stderr.isatty()
 

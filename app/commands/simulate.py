@@ -4,20 +4,11 @@ from __future__ import annotations
 
 import argparse
 import csv
-import inspect
 import json
 import sys
 from typing import Any
 
-# CLI flag -> strategy option; passed only when given, so each strategy's defaults hold.
-STRATEGY_FLAGS = {
-    "kp": "kp",
-    "horizon_s": "horizon_s",
-    "equivalence_factor": "equivalence_factor",
-    "preview_noise_std_mps": "preview_noise_std_mps",
-    "seed": "seed",
-    "soc_points": "soc_points",
-}
+from app.commands.strategy_flags import add_lazily, add_strategy_flags, strategy_options
 
 
 def register(subparsers: Any) -> None:
@@ -42,26 +33,16 @@ def register(subparsers: Any) -> None:
                    help="grid CO2 intensity at the wall (default 567 g/kWh, thesis 3.3)")
     p.add_argument("--control-step-w", type=float, default=None,
                    help="control resolution of the power split [W] (default 1000; DP: its own default)")
-    p.add_argument("--kp", type=float, default=None, help="A-ECMS SOC feedback gain (default 2)")
-    p.add_argument("--horizon-s", type=float, default=None, help="preview horizon T [s] (aecms_preview)")
-    p.add_argument("--equivalence-factor", type=float, default=None, help="ECMS equivalence factor s")
-    p.add_argument("--preview-noise-std-mps", type=float, default=None,
-                   help="std of the preview speed error [m/s] (aecms_preview)")
-    p.add_argument("--seed", type=int, default=None, help="seed of the preview noise")
-    p.add_argument("--soc-points", type=int, default=None, help="DP SOC grid points")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--trace", metavar="OUT.csv", help="write the per-step series to a CSV file")
+    add_lazily(p, lambda q: add_strategy_flags(q, exclude=("control_step_w",)))
     p.set_defaults(func=run)
-
-
-def _strategy_options(args: argparse.Namespace) -> dict[str, Any]:
-    return {opt: getattr(args, flag) for flag, opt in STRATEGY_FLAGS.items() if getattr(args, flag) is not None}
 
 
 def run(args: argparse.Namespace) -> int:
     from simcore.cycles import load_cycle, load_cycle_csv
     from simcore.problem import InvalidOptionError, TripProblem
-    from simcore.strategies import get_strategy
+    from simcore.strategies import get_strategy, select_options
 
     if args.repeat < 1:
         raise InvalidOptionError(f"--repeat must be >= 1, got {args.repeat}")
@@ -70,13 +51,12 @@ def run(args: argparse.Namespace) -> int:
         cycle = cycle.round_trip()
     if args.repeat > 1:
         cycle = cycle.repeat(args.repeat)
-    options = _strategy_options(args)
-    strategy = get_strategy(args.strategy, **options)
+    given = strategy_options(args, exclude=("control_step_w",))  # an option this strategy does not take fails, naming its options
     problem_kw: dict[str, Any] = {}
     if args.control_step_w is not None:
-        if "control_step_w" in inspect.signature(type(strategy).__init__).parameters:
-            strategy = get_strategy(args.strategy, control_step_w=args.control_step_w, **options)
+        given.update(select_options(args.strategy, {"control_step_w": args.control_step_w}))
         problem_kw["control_step_w"] = args.control_step_w
+    strategy = get_strategy(args.strategy, **given)
     problem = TripProblem.create(
         cycle, args.vehicle, soc_init=args.soc_init, soc_min=args.soc_min,
         grid_co2_g_per_kwh=args.grid_co2_g_per_kwh, **problem_kw,

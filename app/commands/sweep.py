@@ -32,13 +32,12 @@ import sys
 from pathlib import Path
 from typing import Any
 
-# flag name -> (point key, type)
+from app.commands.strategy_flags import add_lazily, flag_name, parse_scalar
+
+# flag name -> (point key, type); the strategies' options are added from the registry
+# (:func:`axis_flags`)
 AXIS_FLAGS: dict[str, tuple[str, Any]] = {
     "strategy": ("strategy", str),
-    "kp": ("kp", float),
-    "horizon_s": ("horizon_s", float),
-    "preview_noise_std_mps": ("preview_noise_std_mps", float),
-    "seed": ("seed", int),
     "pack_kwh": ("pack_kwh", float),
     "soc_init": ("soc_init", float),
     "soc_min": ("soc_min", float),
@@ -46,10 +45,28 @@ AXIS_FLAGS: dict[str, tuple[str, Any]] = {
     "repeat": ("repeat", int),
     "target_distance_mi": ("target_distance_mi", float),
     "grid_co2_g_per_kwh": ("grid_co2_g_per_kwh", float),
-    "soc_points": ("soc_points", int),
-    "equivalence_factor": ("equivalence_factor", float),
     "vehicle": ("vehicle", str),
 }
+
+
+def axis_flags() -> dict[str, tuple[str, Any]]:
+    """The fixed axis flags plus one per strategy option (:func:`simcore.strategies.option_fields`)."""
+    from simcore.strategies import option_fields
+
+    out = dict(AXIS_FLAGS)
+    out.update({name: (name, f.type) for name, f in option_fields().items()})
+    return out
+
+
+def _add_axis_flags(p: argparse.ArgumentParser) -> None:
+    from simcore.strategies import option_fields
+
+    fields = option_fields()
+    for flag in axis_flags():
+        helptext = f"{flag} value(s), comma-separated"
+        if flag in fields:
+            helptext += f"; {fields[flag].help()}"
+        p.add_argument(flag_name(flag), dest=flag, metavar="V[,V...]", help=helptext)
 
 
 class SweepSpecError(ValueError):
@@ -62,9 +79,7 @@ def register(subparsers: Any) -> None:
         description=__doc__.split("\n\n")[1], formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("--spec", metavar="FILE", help="TOML or YAML grid spec (see module help)")
-    for flag in AXIS_FLAGS:
-        p.add_argument(f"--{flag.replace('_', '-')}", dest=flag, metavar="V[,V...]",
-                       help=f"{flag} value(s), comma-separated")
+    add_lazily(p, _add_axis_flags)
     p.add_argument("--route", action="append", metavar="REGION:LAT,LON;LAT,LON",
                    help="a road route as a cycle (repeatable); named: 315_north, portland_council_crest")
     p.add_argument("--region", help="region of --od-csv pairs")
@@ -128,12 +143,12 @@ def spec_from_args(args: argparse.Namespace) -> dict[str, list[Any]]:
         if not region:
             raise SweepSpecError("od_pairs needs region")
         cycles += _od_cycles(region, od)
-    for flag, (key, typ) in AXIS_FLAGS.items():
+    for flag, (key, typ) in axis_flags().items():
         val = getattr(args, flag, None)
         if val is None:
             continue
         try:
-            axes[key] = [typ(v.strip()) for v in str(val).split(",") if v.strip()]
+            axes[key] = [parse_scalar(v, typ) for v in str(val).split(",") if v.strip()]
         except ValueError:
             raise SweepSpecError(f"--{flag.replace('_', '-')}: cannot read {val!r} as {typ.__name__}") from None
         if key == "cycle":

@@ -66,4 +66,6 @@ async def get_region(name: str, svc: ServicesDep):
 
 @router.get("/strategies", response_model=list[StrategyInfo], summary="Registered power-split strategies")
 async def list_strategies(svc: ServicesDep):
-    return [{"name": k, "options": v} for k, v in svc.catalogue["strategies"].items()]
+    """Each strategy with its options (type, default, bounds, description), from the
+    strategies' own options models: the same options the plan and simulation requests take."""
+    return list(svc.catalogue["strategies"].values())

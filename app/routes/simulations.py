@@ -14,7 +14,6 @@ from app.problems import ApiProblem, _field
 from app.routes import ERRORS
 from app.schemas import SimulationOut, SimulationRequest
 from app.services.jobs import run_simulation
-from app.services.planner import STRATEGY_OPTIONS
 from app.services.preflight import check_dp, check_steps
 
 router = APIRouter(prefix="/v1", tags=["simulations"],
@@ -46,6 +45,12 @@ def _validation(exc: ValidationError) -> ApiProblem:
               for e in exc.errors()]
     return ApiProblem(422, "validation-error", "Invalid request",
                       "; ".join(f"{x['field']}: {x['message']}" for x in errors), errors=errors)
+
+
+def select_options(name: str, opts: dict[str, Any]) -> dict[str, Any]:
+    from simcore.strategies import select_options as select
+
+    return select(name, opts)
 
 
 def _build_cycle(req: SimulationRequest, max_points: int):
@@ -116,10 +121,9 @@ async def create_simulation(
         raise ApiProblem(503, "overloaded", "Too many requests in progress", "retry shortly",
                          headers={"Retry-After": "2"})
     cycle = await run_in_threadpool(_build_cycle, req, s.max_profile_points)
-    check_dp(req.strategies, req.soc_points, int(cycle.time_s.size), s)
+    check_dp(req.strategies, req.strategy_option("soc_points"), int(cycle.time_s.size), s)
     opts = req.model_dump()
-    per_strategy = [(name, {k: opts[k] for k in STRATEGY_OPTIONS.get(name, ()) if opts.get(k) is not None})
-                    for name in req.strategies]
+    per_strategy = [(name, select_options(name, opts)) for name in req.strategies]
     problem_kw = {k: opts[k] for k in ("soc_init", "soc_min", "grid_co2_g_per_kwh", "control_step_w")
                   if opts.get(k) is not None}
     fut = svc.runner.submit(run_simulation, cycle, req.vehicle, per_strategy, problem_kw, req.include_trace)

@@ -20,7 +20,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -30,15 +30,6 @@ ROUTE_COSTS = ("distance", "time", "co2")
 TRAFFIC_FACTOR_FOR_ECO = 0.95  # the typical driver's traffic factor (simcore.velocity)
 SIGNAL_STOP_PROBABILITY_FOR_ECO = 0.5
 
-# Which strategy takes which plan option (only given options are passed).
-STRATEGY_OPTIONS: dict[str, tuple[str, ...]] = {
-    "ev_cs": (),
-    "ecms": ("equivalence_factor",),
-    "aecms": ("kp",),
-    "aecms_preview": ("kp", "horizon_s", "preview_noise_std_mps", "seed"),
-    "dp": ("soc_points", "control_step_w"),
-}
-
 Progress = Callable[[str, float], None]
 
 
@@ -46,33 +37,91 @@ class PlanOptionError(ValueError):
     """A plan option out of range; the message names the option."""
 
 
-@dataclass
-class PlanOptions:
-    """Options of a plan (SI inside; see the docs table for defaults and meaning)."""
+def _as_pairs(via) -> list[tuple[float, float]]:
+    return [tuple(p) for p in via]  # type: ignore[misc]
 
-    region: str = "columbus"
-    route_cost: str = "distance"
-    via: list[tuple[float, float]] = field(default_factory=list)
-    strategies: list[str] = field(default_factory=lambda: list(DEFAULT_STRATEGIES))
-    kp: float | None = None
-    horizon_s: float | None = None
-    equivalence_factor: float | None = None
-    preview_noise_std_mps: float | None = None
-    seed: int | None = None
-    soc_points: int | None = None
-    control_step_w: float | None = None
-    soc_init: float | None = None
-    soc_min: float | None = None
-    vehicle: str = "challenge_x_phev"
-    grid_co2_g_per_kwh: float | None = None
-    round_trips: int | None = None
-    use_grade: bool = True
-    driver: str = "typical"
-    compare_routes: bool = False
-    full_velocity: bool = False
+
+@dataclass(init=False)
+class PlanOptions:
+    """Options of a plan (SI inside; see the docs table for defaults and meaning).
+
+    Plan-level fields are attributes; the strategies' options (``kp``, ``horizon_s``,
+    ``soc_points`` ..., declared by each strategy's options model in :mod:`simcore.strategies`)
+    are given flat as keywords, kept in ``strategy_options`` and passed to each requested
+    strategy that takes them (:meth:`strategy_kwargs`). ``seed`` (the velocity model's and
+    the preview noise's) and ``control_step_w`` (the trip problem's and the DP's) belong to
+    both. SOC bounds default to the vehicle's (checked once, by
+    :func:`simcore.problem.soc_window`).
+    """
+
+    region: str
+    route_cost: str
+    via: list[tuple[float, float]]
+    strategies: list[str]
+    seed: int | None
+    control_step_w: float | None
+    soc_init: float | None
+    soc_min: float | None
+    vehicle: str
+    grid_co2_g_per_kwh: float | None
+    round_trips: int | None
+    use_grade: bool
+    driver: str
+    compare_routes: bool
+    full_velocity: bool
+    strategy_options: dict[str, Any]
+
+    def __init__(self, *, region: str = "columbus", route_cost: str = "distance",
+                 via: list[tuple[float, float]] | None = None, strategies: list[str] | None = None,
+                 seed: int | None = None, control_step_w: float | None = None, soc_init: float | None = None,
+                 soc_min: float | None = None, vehicle: str = "challenge_x_phev",
+                 grid_co2_g_per_kwh: float | None = None, round_trips: int | None = None, use_grade: bool = True,
+                 driver: str = "typical", compare_routes: bool = False, full_velocity: bool = False,
+                 strategy_options: dict[str, Any] | None = None, **flat_strategy_options: Any):
+        from simcore.strategies import option_fields
+
+        self.region = region
+        self.route_cost = route_cost
+        self.via = _as_pairs(via or [])
+        self.strategies = list(DEFAULT_STRATEGIES if strategies is None else strategies)
+        self.seed = seed
+        self.control_step_w = control_step_w
+        self.soc_init = soc_init
+        self.soc_min = soc_min
+        self.vehicle = vehicle
+        self.grid_co2_g_per_kwh = grid_co2_g_per_kwh
+        self.round_trips = round_trips
+        self.use_grade = use_grade
+        self.driver = driver
+        self.compare_routes = compare_routes
+        self.full_velocity = full_velocity
+        given = {**(strategy_options or {}), **flat_strategy_options}
+        known = option_fields()
+        unknown = sorted(set(given) - set(known))
+        if unknown:
+            raise PlanOptionError(f"unknown plan option(s) {', '.join(unknown)}; strategy options are: "
+                                  f"{', '.join(known)}")
+        self.strategy_options = {k: v for k, v in given.items() if v is not None}
+
+    def strategy_kwargs(self, name: str) -> dict[str, Any]:
+        """The options strategy ``name`` takes, given ones only (plus seed/control_step_w)."""
+        from simcore.strategies import select_options
+
+        flat = dict(self.strategy_options)
+        flat.setdefault("seed", self.seed)
+        flat.setdefault("control_step_w", self.control_step_w)
+        return select_options(name, flat)
+
+    def as_dict(self) -> dict[str, Any]:
+        """Flat JSON-ready options: plan fields and the given strategy options side by side."""
+        out = {k: getattr(self, k) for k in self.__dataclass_fields__ if k != "strategy_options"}
+        out.update(self.strategy_options)
+        return out
 
     def validate(self) -> None:
-        from simcore.strategies import list_strategies
+        from simcore.problem import InvalidOptionError, soc_window
+        from simcore.strategies import get_strategy, list_strategies
+        from simcore.vehicle import load_vehicle
         from simcore.velocity import DRIVER_PRESETS
 
         if self.route_cost not in ROUTE_COSTS:
@@ -85,18 +134,18 @@ class PlanOptions:
                 raise PlanOptionError(f"strategies: unknown strategy {s!r}; choose from {', '.join(known)}")
         if self.round_trips is not None and self.round_trips < 1:
             raise PlanOptionError(f"round_trips must be >= 1 (or omitted for a one-way trip); got {self.round_trips}")
-        if self.horizon_s is not None and not self.horizon_s >= 0:
-            raise PlanOptionError(f"horizon_s must be >= 0 s; got {self.horizon_s}")
-        if self.kp is not None and not self.kp >= 0:
-            raise PlanOptionError(f"kp must be >= 0; got {self.kp}")
-        if self.preview_noise_std_mps is not None and not self.preview_noise_std_mps >= 0:
-            raise PlanOptionError(f"preview_noise_std_mps must be >= 0; got {self.preview_noise_std_mps}")
         if self.driver not in DRIVER_PRESETS:
             raise PlanOptionError(f"driver must be one of {', '.join(DRIVER_PRESETS)}; got {self.driver!r}")
-        soc_init = 0.95 if self.soc_init is None else self.soc_init
-        soc_min = 0.25 if self.soc_min is None else self.soc_min
-        if not 0 <= soc_min < soc_init <= 1:
-            raise PlanOptionError(f"SOC bounds must satisfy 0 <= soc_min < soc_init <= 1; got soc_min={soc_min}, soc_init={soc_init}")
+        try:
+            # bounds live in each strategy's options model: every strategy that takes a given
+            # option checks it, requested or not (a bad value is an error either way)
+            for s in known:
+                kwargs = self.strategy_kwargs(s)
+                if s in self.strategies or set(kwargs) & set(self.strategy_options):
+                    get_strategy(s, **kwargs)
+            soc_window(load_vehicle(self.vehicle), soc_init=self.soc_init, soc_min=self.soc_min)
+        except InvalidOptionError as exc:
+            raise PlanOptionError(str(exc)) from None
 
 
 def _downsample(n: int, max_points: int) -> np.ndarray:
@@ -202,10 +251,6 @@ def _route_json(legs, region) -> dict[str, Any]:
             "attribution": region.attribution, "cost": legs[0].cost}
 
 
-def _strategy_kwargs(name: str, opts: PlanOptions) -> dict[str, Any]:
-    return {k: getattr(opts, k) for k in STRATEGY_OPTIONS.get(name, ()) if getattr(opts, k) is not None}
-
-
 def cycle_from_profile(prof: dict[str, Any], opts: PlanOptions, name: str):
     from simcore.velocity import predict_velocity
 
@@ -279,7 +324,7 @@ def plan(
     for i, name in enumerate(opts.strategies):
         report(f"strategy {name}", (3 + i) / n_stages)
         t = time.perf_counter()
-        strat = get_strategy(name, **_strategy_kwargs(name, opts))
+        strat = get_strategy(name, **opts.strategy_kwargs(name))
         res = strat.solve(problem)
         timings[f"strategy:{name}"] = time.perf_counter() - t
         idx = _downsample(res.soc.shape[0], 600)
@@ -302,7 +347,7 @@ def plan(
         "origin": {"lat_deg": origin[0], "lon_deg": origin[1]},
         "destination": {"lat_deg": destination[0], "lon_deg": destination[1]},
         "region": region.name,
-        "options": asdict(opts),
+        "options": opts.as_dict(),
         "route": route_json,
         "elevation": {
             "grade_source": prof["grade_source"],
@@ -349,7 +394,7 @@ def compare_routes(region, vehicle, points, opts: PlanOptions) -> list[dict[str,
         cycle = cycle_from_profile(prof, opts, name=f"{cost} route")
         problem = TripProblem.create(cycle, vehicle, soc_init=opts.soc_init, soc_min=opts.soc_min,
                                      grid_co2_g_per_kwh=opts.grid_co2_g_per_kwh)
-        res = get_strategy(name, **_strategy_kwargs(name, opts)).solve(problem)
+        res = get_strategy(name, **opts.strategy_kwargs(name)).solve(problem)
         rows.append({"route_cost": cost, "strategy": name, "length_m": float(sum(leg.length_m for leg in legs)),
                      "duration_s": float(cycle.duration_s), "co2_g": res.co2.co2_g,
                      "co2_g_per_mi": res.co2.co2_g_per_mi, "fuel_g": res.co2.fuel_g,

@@ -22,9 +22,9 @@ class WorkEstimate:
 
 
 def default_soc_points() -> int:
-    from simcore.strategies import get_strategy
+    from simcore.strategies import strategy_spec
 
-    return int(getattr(get_strategy("dp"), "soc_points", 1401))
+    return int(strategy_spec("dp").options.model_fields["soc_points"].default)
 
 
 def check_steps(n_samples: int, limit: int, what: str) -> None:
@@ -67,4 +67,4 @@ def preflight_plan(origin: tuple[float, float], destination: tuple[float, float]
     cycle = planner.cycle_from_profile(prof, opts, name="preflight")
     n = int(cycle.time_s.shape[0])
     check_steps(n, settings.max_profile_points, "the predicted velocity of this trip")
-    return WorkEstimate(n_steps=n, dp_cells=check_dp(opts.strategies, opts.soc_points, n, settings))
+    return WorkEstimate(n_steps=n, dp_cells=check_dp(opts.strategies, opts.strategy_options.get("soc_points"), n, settings))

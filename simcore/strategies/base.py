@@ -125,9 +125,9 @@ C = TypeVar("C", bound=type)
 
 def register(cls: C) -> C:
     """Class decorator: register a strategy under ``cls.name`` with ``cls.Options``."""
-    doc = (cls.__doc__ or "").strip().splitlines()
-    _REGISTRY[cls.name] = StrategySpec(name=cls.name, cls=cls, options=cls.Options,
-                                       summary=doc[0] if doc else cls.name)
+    c: Any = cls
+    doc = (c.__doc__ or "").strip().splitlines()
+    _REGISTRY[c.name] = StrategySpec(name=c.name, cls=c, options=c.Options, summary=doc[0] if doc else c.name)
     return cls
 
 

@@ -1,0 +1,92 @@
+"""Command-line flags for the strategy options, generated from the strategy registry.
+
+Every public option of every registered strategy (:func:`simcore.strategies.option_fields`)
+becomes one flag, ``--kp``, ``--horizon-s``, ``--soc-points`` ...; its help says which
+strategies take it and their defaults; a value is passed only to the strategies that take it,
+and only when given, so each strategy's own defaults hold. Bounds are checked by the
+strategy's options model (one place), which names the option in its error.
+
+The registry imports numba; the flags are therefore added when the sub-command is parsed or
+its help is shown (:func:`add_lazily`), so ``phev-planner --help`` stays fast.
+"""
+
+from __future__ import annotations
+
+import argparse
+from collections.abc import Callable, Iterable
+from typing import Any
+
+Adder = Callable[[argparse.ArgumentParser], None]
+
+
+class _LazyFlagsParser(argparse.ArgumentParser):
+    """An ArgumentParser that runs its pending flag adders before parsing or help."""
+
+    _pending: list[Adder]
+
+    def _materialise(self) -> None:
+        pending = self.__dict__.pop("_pending", [])
+        for add in pending:
+            add(self)
+
+    def parse_known_args(self, args=None, namespace=None):  # type: ignore[override]
+        self._materialise()
+        return super().parse_known_args(args, namespace)
+
+    def format_help(self) -> str:
+        self._materialise()
+        return super().format_help()
+
+    def format_usage(self) -> str:
+        self._materialise()
+        return super().format_usage()
+
+
+def add_lazily(parser: argparse.ArgumentParser, add: Adder) -> None:
+    """Run ``add(parser)`` the first time ``parser`` parses or formats its help."""
+    if not isinstance(parser, _LazyFlagsParser):
+        parser.__class__ = _LazyFlagsParser
+        parser.__dict__["_pending"] = []
+    parser.__dict__.setdefault("_pending", []).append(add)
+
+
+def flag_name(option: str) -> str:
+    return "--" + option.replace("_", "-")
+
+
+def add_strategy_flags(parser: argparse.ArgumentParser, exclude: Iterable[str] = ()) -> None:
+    """One flag per strategy option (default None: not given), except ``exclude``."""
+    from simcore.strategies import option_fields
+
+    skip = set(exclude)
+    group = parser.add_argument_group("strategy options (each passed to the strategies that take it)")
+    for name, f in option_fields().items():
+        if name in skip:
+            continue
+        if f.type is bool:
+            group.add_argument(flag_name(name), dest=name, default=None, action=argparse.BooleanOptionalAction,
+                               help=f.help())
+        else:
+            group.add_argument(flag_name(name), dest=name, default=None, type=f.type,
+                               metavar=f.type.__name__.upper(), help=f.help())
+
+
+def strategy_options(args: argparse.Namespace, exclude: Iterable[str] = ()) -> dict[str, Any]:
+    """The strategy options given on the command line (flat: option name -> value)."""
+    from simcore.strategies import option_fields
+
+    skip = set(exclude)
+    return {name: getattr(args, name) for name in option_fields()
+            if name not in skip and getattr(args, name, None) is not None}
+
+
+def parse_scalar(text: str, typ: type) -> Any:
+    """One comma-list item as ``typ`` (``bool`` from true/false/yes/no/1/0)."""
+    if typ is bool:
+        low = text.strip().lower()
+        if low in ("true", "yes", "1", "on"):
+            return True
+        if low in ("false", "no", "0", "off"):
+            return False
+        raise ValueError(text)
+    return typ(text.strip())
