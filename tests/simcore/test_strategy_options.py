@@ -136,7 +136,7 @@ def test_plan_sweep_and_simulation_take_the_same_options():
     """The two tables that disagreed (aecms took equivalence_factor in sweeps, not in plans)
     are now one: the registry's."""
     from app.services.planner import PlanOptions
-    from simcore.studies import STRATEGY_OPTIONS
+    from research.points import STRATEGY_OPTIONS
 
     assert STRATEGY_OPTIONS == options_taken()
     opts = PlanOptions(strategies=["aecms"], equivalence_factor=3.1, kp=1.5)
