@@ -16,7 +16,6 @@ from app.routes.plans import overloaded
 from app.schemas import SimulationOut, SimulationRequest
 from app.services.catalogue import ID_PATTERN, get_vehicle
 from app.services.jobs import run_simulation
-from app.services.planner import STRATEGY_OPTIONS
 from app.services.preflight import check_dp, check_soc_window, check_steps
 
 router = APIRouter(prefix="/v1", tags=["simulations"],
@@ -50,6 +49,12 @@ def _validation(exc: ValidationError) -> ApiProblem:
               for e in exc.errors()]
     return ApiProblem(422, "validation-error", "Invalid request",
                       "; ".join(f"{x['field']}: {x['message']}" for x in errors), errors=errors)
+
+
+def select_options(name: str, opts: dict[str, Any]) -> dict[str, Any]:
+    from simcore.strategies import select_options as select
+
+    return select(name, opts)
 
 
 def _build_cycle(req: SimulationRequest, max_points: int):
@@ -104,10 +109,9 @@ async def _queue(raw: bytes, svc: Services, ctype: str, strategies: str | None, 
     veh = await run_in_threadpool(get_vehicle, req.vehicle)  # a catalogue id, checked before queuing
     check_soc_window(veh, req.soc_init, req.soc_min)
     cycle = await run_in_threadpool(_build_cycle, req, s.max_profile_points)
-    check_dp(req.strategies, req.soc_points, int(cycle.time_s.size), s)
-    opts = req.model_dump(mode="json")
-    per_strategy = [(name, {k: opts[k] for k in STRATEGY_OPTIONS.get(name, ()) if opts.get(k) is not None})
-                    for name in opts["strategies"]]
+    check_dp(req.strategies, req.strategy_option("soc_points"), int(cycle.time_s.size), s)
+    opts = req.model_dump(mode="json")  # strategy names as plain strings
+    per_strategy = [(name, select_options(name, opts)) for name in opts["strategies"]]
     problem_kw = {k: opts[k] for k in ("soc_init", "soc_min", "grid_co2_g_per_kwh", "control_step_w")
                   if opts.get(k) is not None}
     fut = svc.runner.submit(run_simulation, cycle, req.vehicle, per_strategy, problem_kw, req.include_trace)

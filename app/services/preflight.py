@@ -22,9 +22,9 @@ class WorkEstimate:
 
 
 def default_soc_points() -> int:
-    from simcore.strategies import get_strategy
+    from simcore.strategies import strategy_spec
 
-    return int(getattr(get_strategy("dp"), "soc_points", 1401))
+    return int(strategy_spec("dp").options.model_fields["soc_points"].default)
 
 
 def check_steps(n_samples: int, limit: int, what: str) -> None:
@@ -53,24 +53,12 @@ def check_dp(strategies: list[str], soc_points: int | None, n_steps: int, settin
 def check_soc_window(vehicle, soc_init: float | None, soc_min: float | None) -> None:
     """SOC bounds a request gives must lie in the vehicle's SOC window (docs/API.md).
 
-    ``vehicle.soc_min <= soc_min < soc_init <= vehicle.soc_max`` (defaults: the window's
-    ends). Checked before any work is queued, so the answer is a 422 at once, never a failed
-    job; :class:`simcore.errors.InvalidOptionError` names the option and the window.
+    The rules are :func:`simcore.problem.soc_window`'s (the one place they live); calling it
+    here, before any work is queued, makes a bad window a 422 at once, never a failed job.
     """
-    from simcore.errors import InvalidOptionError
+    from simcore.problem import soc_window
 
-    lo, hi = float(vehicle.soc_min), float(vehicle.soc_max)
-    window = f"the SOC window of vehicle {vehicle.id!r} is {lo:g}..{hi:g}"
-    if soc_init is not None and not lo < soc_init <= hi:
-        raise InvalidOptionError(f"soc_init {soc_init:g} is outside the battery's window: {window}, and soc_init "
-                                 f"must be above its lower end and at most {hi:g}")
-    if soc_min is not None and not lo <= soc_min < hi:
-        raise InvalidOptionError(f"soc_min {soc_min:g} is outside the battery's window: {window}; choose soc_min "
-                                 f"from {lo:g} to below soc_init")
-    si = hi if soc_init is None else soc_init
-    sm = lo if soc_min is None else soc_min
-    if not sm < si:
-        raise InvalidOptionError(f"soc_min ({sm:g}) must be below soc_init ({si:g}); {window}")
+    soc_window(vehicle, soc_init=soc_init, soc_min=soc_min)
 
 
 def preflight_plan(origin: tuple[float, float], destination: tuple[float, float], options: dict[str, Any],
@@ -93,4 +81,4 @@ def preflight_plan(origin: tuple[float, float], destination: tuple[float, float]
     cycle = planner.cycle_from_profile(prof, opts, name="preflight")
     n = int(cycle.time_s.shape[0])
     check_steps(n, settings.max_profile_points, "the predicted velocity of this trip")
-    return WorkEstimate(n_steps=n, dp_cells=check_dp(opts.strategies, opts.soc_points, n, settings))
+    return WorkEstimate(n_steps=n, dp_cells=check_dp(opts.strategies, opts.strategy_options.get("soc_points"), n, settings))
