@@ -71,9 +71,9 @@ def preflight_plan(origin: tuple[float, float], destination: tuple[float, float]
     from app.services.catalogue import get_region, get_vehicle
 
     opts = planner.PlanOptions(**options)
-    opts.validate()
-    region = get_region(opts.region)
+    region = get_region(opts.region)  # catalogue ids first: nothing below sees a name it did not list
     vehicle = get_vehicle(opts.vehicle)
+    opts.validate()
     check_soc_window(vehicle, opts.soc_init, opts.soc_min)
     points = [tuple(origin), *[tuple(p) for p in opts.via], tuple(destination)]
     legs = planner.route_legs(region, points, opts.route_cost, vehicle, opts.grid_co2_g_per_kwh)

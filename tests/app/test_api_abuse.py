@@ -262,11 +262,25 @@ def test_chunked_body_over_the_limit_is_413(guarded_server, path):
                                  {"soc_init": 0.96, "soc_min": 0.3}])
 def test_soc_outside_the_vehicle_window_is_refused_at_once(client, soc):
     before = client.app.state.services.store.job_counts()
-    p = assert_problem(client.post("/v1/plans", json=SHORT_PLAN | soc), 422, "invalid-option", "window",
-                       "0.25", "0.95")
+    # the rules are simcore.problem.soc_window's; the schema applies them to catalogue vehicles
+    assert_problem(client.post("/v1/plans", json=SHORT_PLAN | soc), 422, "validation-error", "window", "0.25", "0.95")
     assert client.app.state.services.store.job_counts() == before  # nothing was queued
-    assert p["detail"]
-    assert_problem(client.post("/v1/simulations", json={"cycle": "udds"} | soc), 422, "invalid-option", "window")
+    assert_problem(client.post("/v1/simulations", json={"cycle": "udds"} | soc), 422, "validation-error", "window")
+
+
+def test_the_window_check_before_queuing_holds_without_the_schema():
+    """The preflight applies the same rules to a vehicle from the catalogue (stored vehicles
+    skip the schema's check), so no bad window reaches a worker."""
+    from app.services.catalogue import get_vehicle
+    from app.services.preflight import check_soc_window
+    from simcore.errors import InvalidOptionError
+
+    v = get_vehicle("challenge_x_phev")
+    with pytest.raises(InvalidOptionError, match="window"):
+        check_soc_window(v, 0.1, 0.05)
+    with pytest.raises(InvalidOptionError, match="window"):
+        check_soc_window(v, 1.0, None)
+    check_soc_window(v, 0.6, 0.3)
 
 
 def test_soc_inside_the_window_is_planned(client):
