@@ -18,17 +18,25 @@ def register(subparsers: Any) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    import sys
+
     import uvicorn
 
     from app.main import create_app
     from app.settings import Settings
+    from app.store import StoreError
 
     settings = Settings()
     overrides = {k: v for k, v in (("host", args.host), ("port", args.port)) if v is not None}
     if overrides:
         settings = settings.model_copy(update=overrides)
-    app = create_app(settings)
-    print(f"phev-planner API on http://{settings.host}:{settings.port}/docs (store {settings.store_file})", flush=True)
+    try:
+        app = create_app(settings)
+    except StoreError as exc:  # one line an operator can act on, not a traceback
+        print(f"error: {exc}", file=sys.stderr)
+        return 1
+    where = app.state.services.store.describe()
+    print(f"phev-planner API on http://{settings.host}:{settings.port}/docs (store {where})", flush=True)
     uvicorn.run(app, host=settings.host, port=settings.port, log_level=args.log_level,
                 timeout_graceful_shutdown=5)
     return 0

@@ -16,6 +16,7 @@ def _problem(description: str) -> dict[str, Any]:
 ERRORS: dict[int | str, dict[str, Any]] = {
     400: _problem("Malformed JSON or CSV"),
     404: _problem("Unknown id or name"),
+    409: _problem("In conflict with the resource's state (e.g. its job still runs)"),
     413: _problem("Request body too large"),
     415: _problem("Unsupported media type"),
     422: _problem("Invalid input (the problem names the field) or a limit exceeded"),

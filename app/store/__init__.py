@@ -1,0 +1,335 @@
+"""The store of plans and jobs: one interface, SQLite (default) or PostgreSQL, via SQLAlchemy Core.
+
+``Store(path)`` opens an SQLite file (``PHEV_STORE_PATH``, one file a user can back up);
+``Store("postgresql://…")`` a PostgreSQL database (``PHEV_DATABASE_URL``) that several API
+replicas share. The schema is versioned by Alembic (:mod:`app.store.migrations`) and upgraded
+when a store opens, under a lock so replicas starting together migrate once.
+
+Jobs are a queue with leases. A job is owned by the server instance that runs it and holds a
+lease that the owner's heartbeat renews (:meth:`Store.renew_leases`). When an owner dies its
+leases expire; any replica then applies one rule (:meth:`Store.recover_expired`): a job with
+attempts left goes back to the queue, where a replica claims it with a row lock
+(``SELECT … FOR UPDATE SKIP LOCKED`` on PostgreSQL; SQLite serialises writers), otherwise it
+fails as interrupted. Workers write progress and results with the attempt they run, so a late
+answer from a superseded attempt is ignored: a job is retried or interrupted, never both, and
+never lost.
+
+Every call opens its own short transaction from the engine's pool, so the store is safe
+across threads, worker processes and replicas.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+import uuid
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Any
+
+from sqlalchemy import (
+    Connection,
+    Engine,
+    and_,
+    create_engine,
+    delete,
+    event,
+    func,
+    or_,
+    select,
+    text,
+    update,
+)
+from sqlalchemy.exc import SQLAlchemyError
+
+from app.store.tables import jobs, metadata, plans
+
+__all__ = ["Store", "StoreError", "interrupted_problem", "new_id", "metadata"]
+
+UNFINISHED = ("queued", "running")
+RESTART_REASON = "the server running this job stopped before it finished; submit the plan again"
+MIGRATIONS = Path(__file__).with_name("migrations")
+_MIGRATION_LOCK = 7_304_211  # PostgreSQL advisory lock id held while migrating
+
+
+class StoreError(RuntimeError):
+    """The store cannot be opened or written (a message an operator can act on)."""
+
+
+def interrupted_problem(reason: str = RESTART_REASON) -> dict[str, Any]:
+    """The problem a job reads as when its server stopped and no attempt is left."""
+    return {"type": "urn:phev-planner:problem:job-interrupted", "title": "Job interrupted",
+            "status": 503, "detail": reason}
+
+
+def new_id() -> str:
+    return uuid.uuid4().hex[:16]
+
+
+def database_url(target: str | Path) -> str:
+    """An SQLAlchemy URL: ``postgresql://`` gets the psycopg 3 driver; anything else is a path."""
+    s = str(target)
+    for prefix in ("postgresql://", "postgres://"):
+        if s.startswith(prefix):
+            return "postgresql+psycopg://" + s[len(prefix):]
+    if "://" in s:
+        return s
+    return f"sqlite:///{Path(s)}"
+
+
+def _check_sqlite_path(path: Path) -> None:
+    """Fail with one sentence for the faults an operator makes (seen as raw tracebacks before)."""
+    for parent in (path.parent, *path.parent.parents):
+        if parent.exists() and not parent.is_dir():
+            raise StoreError(f"cannot open the plan store {path}: {parent} is a file, not a folder "
+                             "(set PHEV_STORE_PATH or PHEV_DATA_DIR to a folder path)")
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise StoreError(f"cannot create the plan store folder {path.parent}: {exc.strerror}") from None
+    if path.exists() and not path.is_file():
+        raise StoreError(f"cannot open the plan store {path}: it is not a file")
+    # SQLite in WAL mode writes <file>-wal and <file>-shm beside the file: the folder must be writable
+    if not os.access(path.parent, os.W_OK | os.X_OK):
+        raise StoreError(f"cannot open the plan store {path}: the folder {path.parent} is not writable "
+                         "by this user (fix its permissions or set PHEV_STORE_PATH)")
+    if path.exists() and not os.access(path, os.R_OK | os.W_OK):
+        raise StoreError(f"cannot open the plan store {path}: the file is read-only for this user "
+                         "(fix its permissions or set PHEV_STORE_PATH)")
+
+
+class Store:
+    """Plans and jobs in SQLite or PostgreSQL (see the module docstring)."""
+
+    def __init__(self, target: str | Path, *, pool_size: int = 5, migrate: bool = True) -> None:
+        self.url = database_url(target)
+        self.dialect = self.url.split(":", 1)[0].split("+", 1)[0]
+        self.path = Path(self.url.removeprefix("sqlite:///")) if self.dialect == "sqlite" else None
+        if self.path is not None:
+            _check_sqlite_path(self.path)
+            self.engine: Engine = create_engine(self.url, connect_args={"timeout": 30.0})
+            event.listen(self.engine, "connect", _sqlite_on_connect)
+        else:
+            self.engine = create_engine(self.url, pool_size=pool_size, max_overflow=pool_size,
+                                        pool_pre_ping=True)
+        try:
+            if migrate:
+                self.migrate()
+            else:
+                with self.engine.connect() as conn:
+                    conn.execute(select(1))
+        except SQLAlchemyError as exc:
+            self.engine.dispose()
+            raise StoreError(f"cannot open the plan store {self.describe()}: {_reason(exc)}") from None
+
+    def describe(self) -> str:
+        """The store's location, without a password."""
+        return str(self.path) if self.path is not None else self.engine.url.render_as_string(hide_password=True)
+
+    def migrate(self) -> None:
+        """Upgrade the schema to the newest revision (once, even with replicas starting together)."""
+        from alembic import command
+        from alembic.config import Config
+
+        cfg = Config()
+        cfg.set_main_option("script_location", str(MIGRATIONS))
+        with self.engine.begin() as conn:
+            if self.dialect == "postgresql":
+                conn.execute(text("SELECT pg_advisory_xact_lock(:k)"), {"k": _MIGRATION_LOCK})
+            else:
+                conn.exec_driver_sql("PRAGMA journal_mode=WAL")
+            cfg.attributes["connection"] = conn
+            command.upgrade(cfg, "head")
+
+    def revision(self) -> str | None:
+        """The schema revision the store is at."""
+        from alembic.runtime.migration import MigrationContext
+
+        with self.engine.connect() as conn:
+            return MigrationContext.configure(conn).get_current_revision()
+
+    def close(self) -> None:
+        self.engine.dispose()
+
+    @contextmanager
+    def _tx(self) -> Iterator[Connection]:
+        with self.engine.begin() as conn:
+            yield conn
+
+    # ---- plans -------------------------------------------------------------------------
+    def save_plan(self, plan_id: str, request: dict[str, Any], plan: dict[str, Any]) -> float:
+        now = time.time()
+        with self._tx() as db:
+            db.execute(delete(plans).where(plans.c.id == plan_id))
+            db.execute(plans.insert().values(id=plan_id, created_at=now, request_json=json.dumps(request),
+                                             plan_json=json.dumps(plan)))
+        return now
+
+    def get_plan(self, plan_id: str) -> tuple[float, dict[str, Any]] | None:
+        with self._tx() as db:
+            row = db.execute(select(plans.c.created_at, plans.c.plan_json).where(plans.c.id == plan_id)).first()
+        return None if row is None else (row.created_at, json.loads(row.plan_json))
+
+    def count_plans(self) -> int:
+        with self._tx() as db:
+            return int(db.execute(select(func.count()).select_from(plans)).scalar_one())
+
+    def delete_plan(self, plan_id: str) -> bool:
+        """Delete a plan and its job; False if there was neither. A job still queued or running
+        is not deleted (its worker would write the plan back): the caller says so."""
+        with self._tx() as db:
+            n = db.execute(delete(plans).where(plans.c.id == plan_id)).rowcount
+            n += db.execute(delete(jobs).where(jobs.c.id == plan_id, jobs.c.status.notin_(UNFINISHED))).rowcount
+        return n > 0
+
+    def purge_before(self, created_before: float) -> int:
+        """Delete plans created before ``created_before`` [s since the epoch], and finished jobs
+        last updated before it (retention). Returns the number of plans deleted."""
+        with self._tx() as db:
+            n = db.execute(delete(plans).where(plans.c.created_at < created_before)).rowcount
+            db.execute(delete(jobs).where(jobs.c.updated_at < created_before, jobs.c.status.notin_(UNFINISHED)))
+        return int(n)
+
+    # ---- jobs --------------------------------------------------------------------------
+    def create_job(self, job_id: str, kind: str, request: dict[str, Any], *, owner: str | None = None,
+                   lease_s: float = 30.0) -> None:
+        """A new job: claimed by ``owner`` at once (attempt 1, leased), or queued for any replica."""
+        now = time.time()
+        with self._tx() as db:
+            db.execute(jobs.insert().values(
+                id=job_id, kind=kind, status="queued", stage="queued", progress=0.0, created_at=now,
+                updated_at=now, request_json=json.dumps(request), owner=owner,
+                lease_expires_at=None if owner is None else now + lease_s, attempts=0 if owner is None else 1))
+
+    def _fence(self, job_id: str, attempt: int | None):
+        cond = and_(jobs.c.id == job_id, jobs.c.status.in_(UNFINISHED))
+        return cond if attempt is None else and_(cond, jobs.c.attempts == attempt)
+
+    def job_progress(self, job_id: str, stage: str, progress: float, attempt: int | None = None,
+                     worker: str | None = None) -> bool:
+        values: dict[str, Any] = {"status": "running", "stage": stage[:200], "progress": float(progress),
+                                  "updated_at": time.time()}
+        if worker is not None:
+            values["worker"] = worker[:200]
+        with self._tx() as db:
+            cur = db.execute(update(jobs).where(self._fence(job_id, attempt), jobs.c.owner.is_not(None))
+                             .values(**values))
+        return cur.rowcount > 0
+
+    def finish_job(self, job_id: str, request: dict[str, Any], plan: dict[str, Any],
+                   attempt: int | None = None) -> bool:
+        """Store the plan (same id as the job) and mark the job succeeded, atomically. False (and
+        nothing stored) if the job is no longer this attempt's: failed, or retried elsewhere."""
+        now = time.time()
+        with self._tx() as db:
+            cur = db.execute(update(jobs).where(self._fence(job_id, attempt)).values(
+                status="succeeded", stage="done", progress=1.0, updated_at=now, plan_id=job_id,
+                owner=None, lease_expires_at=None))
+            if cur.rowcount == 0:
+                return False
+            db.execute(delete(plans).where(plans.c.id == job_id))
+            db.execute(plans.insert().values(id=job_id, created_at=now, request_json=json.dumps(request),
+                                             plan_json=json.dumps(plan)))
+        return True
+
+    def fail_job(self, job_id: str, problem: dict[str, Any], attempt: int | None = None) -> bool:
+        with self._tx() as db:
+            cur = db.execute(update(jobs).where(self._fence(job_id, attempt)).values(
+                status="failed", updated_at=time.time(), error_json=json.dumps(problem), owner=None,
+                lease_expires_at=None))
+        return cur.rowcount > 0
+
+    def get_job(self, job_id: str) -> dict[str, Any] | None:
+        with self._tx() as db:
+            row = db.execute(select(jobs).where(jobs.c.id == job_id)).mappings().first()
+        if row is None:
+            return None
+        job = dict(row)
+        job.pop("request_json")
+        err = job.pop("error_json")
+        job["error"] = json.loads(err) if err else None
+        return job
+
+    def job_request(self, job_id: str) -> dict[str, Any] | None:
+        with self._tx() as db:
+            raw = db.execute(select(jobs.c.request_json).where(jobs.c.id == job_id)).scalar_one_or_none()
+        return None if raw is None else json.loads(raw)
+
+    def job_counts(self) -> dict[str, int]:
+        with self._tx() as db:
+            rows = db.execute(select(jobs.c.status, func.count()).group_by(jobs.c.status)).all()
+        return {r[0]: int(r[1]) for r in rows}
+
+    # ---- leases ------------------------------------------------------------------------
+    def renew_leases(self, owner: str, lease_s: float, job_ids: list[str] | None = None) -> int:
+        """The owner's heartbeat: extend the lease of its unfinished jobs (or of ``job_ids``)."""
+        cond = and_(jobs.c.owner == owner, jobs.c.status.in_(UNFINISHED))
+        if job_ids is not None:
+            if not job_ids:
+                return 0
+            cond = and_(cond, jobs.c.id.in_(job_ids))
+        with self._tx() as db:
+            return int(db.execute(update(jobs).where(cond).values(lease_expires_at=time.time() + lease_s)).rowcount)
+
+    def release_jobs(self, owner: str, job_ids: list[str] | None = None) -> int:
+        """Give up the owner's claims now (a server stopping): their leases expire at once, and
+        the next :meth:`recover_expired` (here or on another replica) applies the usual rule."""
+        cond = and_(jobs.c.owner == owner, jobs.c.status.in_(UNFINISHED))
+        if job_ids is not None:
+            cond = and_(cond, jobs.c.id.in_(job_ids))
+        with self._tx() as db:
+            return int(db.execute(update(jobs).where(cond).values(lease_expires_at=0.0)).rowcount)
+
+    def recover_expired(self, max_attempts: int, reason: str = RESTART_REASON,
+                        now: float | None = None) -> tuple[int, int]:
+        """Jobs whose owner's lease expired: back to the queue if they have attempts left, else
+        failed as interrupted. Returns (requeued, interrupted). Safe to run on every replica at
+        once: each row changes under its own row lock and the WHERE is re-checked."""
+        now = time.time() if now is None else now
+        expired = and_(jobs.c.status.in_(UNFINISHED), jobs.c.owner.is_not(None),
+                       or_(jobs.c.lease_expires_at.is_(None), jobs.c.lease_expires_at < now))
+        with self._tx() as db:
+            requeued = db.execute(update(jobs).where(expired, jobs.c.attempts < max_attempts).values(
+                status="queued", stage="queued", progress=0.0, owner=None, lease_expires_at=None,
+                worker=None, updated_at=now)).rowcount
+            failed = db.execute(update(jobs).where(expired).values(
+                status="failed", owner=None, lease_expires_at=None, updated_at=now,
+                error_json=json.dumps(interrupted_problem(reason)))).rowcount
+        return int(requeued), int(failed)
+
+    def claim_jobs(self, owner: str, limit: int, lease_s: float,
+                   kind: str = "plan") -> list[tuple[str, dict[str, Any], int]]:
+        """Claim up to ``limit`` queued jobs, oldest first: [(job id, request, attempt)].
+
+        On PostgreSQL the candidates are locked with ``FOR UPDATE SKIP LOCKED``, so replicas
+        claiming at the same moment take different jobs and never wait on each other; SQLite
+        runs the one statement under its database write lock.
+        """
+        if limit <= 0:
+            return []
+        now = time.time()
+        candidates = (select(jobs.c.id)
+                      .where(jobs.c.status == "queued", jobs.c.owner.is_(None), jobs.c.kind == kind)
+                      .order_by(jobs.c.created_at).limit(limit)
+                      .with_for_update(skip_locked=True))
+        stmt = (update(jobs)
+                .where(jobs.c.id.in_(candidates.scalar_subquery()), jobs.c.status == "queued",
+                       jobs.c.owner.is_(None))
+                .values(owner=owner, lease_expires_at=now + lease_s, attempts=jobs.c.attempts + 1,
+                        updated_at=now)
+                .returning(jobs.c.id, jobs.c.request_json, jobs.c.attempts))
+        with self._tx() as db:
+            rows = db.execute(stmt).all()
+        return [(r.id, json.loads(r.request_json), int(r.attempts)) for r in rows]
+
+
+def _sqlite_on_connect(dbapi_conn, _record) -> None:
+    dbapi_conn.execute("PRAGMA busy_timeout=30000")
+
+
+def _reason(exc: SQLAlchemyError) -> str:
+    orig = getattr(exc, "orig", None)
+    msg = str(orig if orig is not None else exc).strip().splitlines()
+    return msg[0] if msg else type(exc).__name__

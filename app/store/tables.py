@@ -1,0 +1,42 @@
+"""The store's tables in SQLAlchemy Core: the schema the migrations build, one definition for
+SQLite and PostgreSQL.
+
+Documents (requests, plans, problems) are JSON text, so a plan reads back byte-identical on
+either database. Times are seconds since the Unix epoch (``time.time()`` of the writer).
+"""
+
+from __future__ import annotations
+
+from sqlalchemy import Column, Float, Index, Integer, MetaData, String, Table, Text
+
+metadata = MetaData()
+
+plans = Table(
+    "plans", metadata,
+    Column("id", String(64), primary_key=True),
+    Column("created_at", Float, nullable=False),
+    Column("request_json", Text, nullable=False),
+    Column("plan_json", Text, nullable=False),
+)
+
+jobs = Table(
+    "jobs", metadata,
+    Column("id", String(64), primary_key=True),
+    Column("kind", String(32), nullable=False),
+    # queued -> running -> succeeded | failed; a queued job with no owner waits to be claimed
+    Column("status", String(16), nullable=False),
+    Column("stage", String(200), nullable=False, server_default=""),
+    Column("progress", Float, nullable=False, server_default="0"),
+    Column("created_at", Float, nullable=False),
+    Column("updated_at", Float, nullable=False),
+    Column("request_json", Text, nullable=False),
+    Column("error_json", Text),
+    Column("plan_id", String(64)),
+    # the server instance that runs the job, and until when its claim holds (renewed by its
+    # heartbeat); an expired lease means the owner died: the job is retried or interrupted
+    Column("owner", String(64)),
+    Column("lease_expires_at", Float),
+    Column("attempts", Integer, nullable=False, server_default="0"),
+    Column("worker", String(200)),  # where the current attempt runs (pid@host or a Dask worker)
+    Index("ix_jobs_status_created", "status", "created_at"),
+)
