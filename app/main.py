@@ -1,7 +1,8 @@
 """The FastAPI application: ``create_app(settings)``.
 
-The lifespan opens the plan store (unfinished jobs from a previous run are marked failed),
-loads the bundled regions, DEMs and vehicles once, starts the worker pool and warms the numba
+``create_app`` opens the store of plans and jobs (SQLite or PostgreSQL, migrated to the
+newest schema; a store that cannot be opened raises :class:`app.store.StoreError`). The
+lifespan returns jobs of a stopped server to the queue (or marks them interrupted), loads the bundled regions, DEMs and vehicles once, starts the worker pool and warms the numba
 kernels, so the first request is as fast as the others. ``/docs`` and ``/redoc`` are served
 from the assets of the ``fastapi-offline`` package: they work with no internet.
 """
@@ -59,9 +60,6 @@ def load_catalogue() -> dict:
 
 def _startup(services: Services) -> None:
     t0 = time.perf_counter()
-    failed = services.store.fail_unfinished()
-    if failed:
-        log.warning("%d unfinished job(s) from a previous run marked failed", failed)
     warming = services.runner.start()  # workers warm up in their own processes meanwhile
     services.catalogue.update(load_catalogue())
     if services.settings.warmup:
@@ -71,6 +69,7 @@ def _startup(services: Services) -> None:
     for f in warming:
         f.result()
     services.runner.ready = True
+    services.runner.beat()  # take queued jobs (e.g. released by a stopped server) at once
     services.ready = True
     log.info("ready in %.1f s", time.perf_counter() - t0)
 
@@ -99,9 +98,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     """The application, configured by ``settings`` (default: from the environment)."""
     settings = settings or get_settings()
     metrics = Metrics()
-    services = Services(settings=settings, store=Store(settings.store_file),
-                        runner=JobRunner(settings.executor, settings.workers, settings.warmup),
-                        metrics=metrics)
+    store = Store(settings.store_target, pool_size=settings.database_pool_size)
+    services = Services(settings=settings, store=store, runner=JobRunner(settings, store), metrics=metrics)
     metrics.gauge("phev_jobs_pending", "Plans and simulations queued or running.", lambda: services.runner.pending)
     metrics.gauge("phev_ready", "1 when the service is ready.", lambda: 1.0 if services.ready else 0.0)
 

@@ -37,7 +37,14 @@ class Settings(BaseSettings):
     request_timeout_s: float = Field(default=20.0, gt=0, description="longest a request waits for CPU work; a plan still running then becomes a job (202), a simulation fails with 503")
     max_pending: int = Field(default=32, ge=1, description="most plans/simulations queued or running at once; more get 503 with Retry-After")
     workers: int = Field(default=2, ge=1, description="worker processes (or threads) for CPU work")
-    executor: Literal["process", "thread"] = Field(default="process", description="process pool (default: a DP never stalls the event loop) or threads (tests, debugging)")
+    executor: Literal["process", "thread", "dask"] = Field(default="process", description="process pool (default: a DP never stalls the event loop), threads (tests, debugging) or a Dask cluster (`dask_scheduler`)")
+    dask_scheduler: str | None = Field(default=None, max_length=500, pattern=r"^(tcp|tls|inproc)://\S+$", description="address of the Dask scheduler plan jobs run on when executor is `dask` (tcp://host:8786)")
+    database_url: str | None = Field(default=None, max_length=2000, pattern=r"^postgres(ql)?(\+psycopg)?://\S+$", description="PostgreSQL database of plans and jobs (postgresql://user:password@host:5432/db), shared by API replicas; unset: the SQLite file store_path")
+    database_pool_size: int = Field(default=5, ge=1, le=100, description="PostgreSQL connections each process keeps (as many again may open in bursts)")
+    job_lease_s: float = Field(default=30.0, gt=0, le=3600, description="how long a job's claim holds without its server's heartbeat (renewed every third of it); after that another server retries or interrupts the job")
+    job_max_attempts: int = Field(default=2, ge=1, le=10, description="attempts of a job whose server died (lease expired) before it fails as interrupted; a job whose worker crashed is not retried")
+    plan_retention_days: float | None = Field(default=None, gt=0, description="delete plans (and finished jobs) older than this, checked at start-up and hourly; unset: keep every plan")
+    test_hold_file: Path | None = Field(default=None, description="tests only: while this file exists, plan workers pause after each progress report (lets a test hold a job running); never set in production")
     warmup: bool = Field(default=True, description="warm the numba kernels and region indexes at start-up")
 
     @model_validator(mode="after")
@@ -45,6 +52,11 @@ class Settings(BaseSettings):
         if self.store_path is None:
             object.__setattr__(self, "store_path", self.data_dir / "plans.sqlite")
         return self
+
+    @property
+    def store_target(self) -> str:
+        """Where plans and jobs live: the PostgreSQL URL if set, else the SQLite file."""
+        return self.database_url or str(self.store_file)
 
     @property
     def store_file(self) -> Path:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from functools import partial
 from typing import Annotated, Any
 
 from fastapi import APIRouter, Header, Response
@@ -12,7 +13,6 @@ from app.deps import Services, ServicesDep
 from app.problems import ApiProblem
 from app.routes import ERRORS
 from app.schemas import JobOut, PlanOut, PlanRequest, RouteFeature
-from app.services.jobs import run_plan
 from app.services.preflight import preflight_plan
 from app.store import new_id
 
@@ -39,27 +39,16 @@ def job_out(job: dict[str, Any]) -> dict[str, Any]:
 
 
 def _record(svc: Services, fut) -> None:
-    """Metrics of a finished plan computation (sync or job)."""
+    """Metrics of a finished plan computation (sync or job); the runner records crashes in the store."""
 
     def done(f) -> None:
-        try:
-            res = f.result()
-        except Exception as exc:  # a crashed worker: the job must not read as running forever
-            from app.services.jobs import WORKER_CRASHED
-            from app.store import interrupted_problem
-
-            job_id = getattr(f, "job_id", None)
-            if svc.runner.stopping:  # the server is stopping and terminated the worker
-                problem = interrupted_problem()
-            else:
-                svc.metrics.jobs.inc("crashed")
-                problem = WORKER_CRASHED | {"detail": f"{WORKER_CRASHED['detail']} ({exc!r})"}
-            if job_id:
-                try:
-                    svc.store.fail_job(job_id, problem)
-                except Exception:  # noqa: BLE001
-                    pass
+        if f.cancelled():
             return
+        if f.exception() is not None:
+            if not svc.runner.stopping:
+                svc.metrics.jobs.inc("crashed")
+            return
+        res = f.result()
         if res.get("ok"):
             svc.metrics.jobs.inc("succeeded")
             for stage, t in (res["plan"].get("timings_s") or {}).items():
@@ -104,9 +93,9 @@ async def create_plan(
     request = body.model_dump(mode="json")
     est = await run_in_threadpool(preflight_plan, body.origin.pair(), body.destination.pair(), options, s)
     job_id = new_id()
-    await run_in_threadpool(svc.store.create_job, job_id, "plan", request)
-    fut = svc.runner.submit(run_plan, str(s.store_file), job_id, request, options)
-    fut.job_id = job_id  # type: ignore[attr-defined]
+    await run_in_threadpool(partial(svc.store.create_job, job_id, "plan", request, owner=svc.runner.instance,
+                                    lease_s=s.job_lease_s))
+    fut = svc.runner.submit_plan(job_id, request, options, attempt=1)
     _record(svc, fut)
     as_job = (prefer is not None and "respond-async" in prefer.lower()) or est.dp_cells > s.job_threshold_cells
     if as_job:
@@ -143,6 +132,24 @@ async def load_plan(svc: Services, plan_id: str) -> tuple[float, dict[str, Any]]
 async def get_plan(plan_id: str, svc: ServicesDep):
     created, plan = await load_plan(svc, plan_id)
     return plan_out(plan_id, created, plan)
+
+
+@router.delete("/plans/{plan_id}", tags=["plans"], status_code=204, summary="Delete a stored plan",
+               responses={204: {"description": "Deleted (the plan and its job)"}, 409: ERRORS[409]})
+async def delete_plan(plan_id: str, svc: ServicesDep) -> Response:
+    """Delete the plan and its job record. A plan whose job is still queued or running answers
+    409 (its worker would store it again): wait for the job, then delete. Deleting is final;
+    `PHEV_PLAN_RETENTION_DAYS` deletes old plans on its own."""
+    job = await run_in_threadpool(svc.store.get_job, plan_id)
+    if job is not None and job["status"] in ("queued", "running"):
+        raise ApiProblem(409, "job-unfinished", "Job still running",
+                         f"plan {plan_id!r} is still {job['status']}; delete it once /v1/jobs/{plan_id} has finished",
+                         job=f"/v1/jobs/{plan_id}")
+    if not await run_in_threadpool(svc.store.delete_plan, plan_id):
+        raise _not_found("plan", plan_id)
+    for key in [k for k in svc.svg_cache if k[0] == plan_id]:
+        svc.svg_cache.pop(key, None)
+    return Response(status_code=204)
 
 
 @router.get("/plans/{plan_id}/route.geojson", tags=["plans"], response_model=RouteFeature,

@@ -1,27 +1,33 @@
-"""CPU work off the event loop: plans and simulations run in a pool of worker processes.
+"""CPU work off the event loop: plans and simulations run on an executor
+(:mod:`app.services.executors`: worker processes by default, a Dask cluster by setting), and
+plan jobs are leased from the store (:mod:`app.store`).
 
 The numba kernels (a DP's backward pass above all) hold the GIL for their whole call, so a
 thread pool would stall the event loop and every other request; a process pool does not.
 Workers are started with ``spawn`` and warmed up (regions, snapping indexes, every strategy's
-kernels) before the service reports ready. ``PHEV_EXECUTOR=thread`` runs the same functions in
-threads (debugging, tests of the wiring).
+kernels) before the service reports ready.
 
 Worker functions never raise: they return ``{"ok": True, ...}`` or ``{"ok": False,
 "problem": {...}}`` (exceptions with custom constructors do not survive pickling). Plan workers
-write progress and the finished plan into the store themselves, so a job's status is visible
-from any process and survives a restart.
+write progress and the finished plan into the store themselves, with the attempt they run, so a
+job's status is visible from any process or replica and survives a restart.
+
+:class:`JobRunner` owns this server's jobs: its heartbeat renews their leases, returns jobs
+whose owner died to the queue (or fails them as interrupted when no attempt is left), claims
+queued jobs when a worker is free, and applies the retention setting.
 """
 
 from __future__ import annotations
 
 import asyncio
 import logging
-import multiprocessing
 import os
+import socket
 import threading
 import time
 import traceback
-from concurrent.futures import Executor, Future, ProcessPoolExecutor, ThreadPoolExecutor
+import uuid
+from concurrent.futures import Future
 from concurrent.futures.process import BrokenProcessPool
 from typing import Any
 
@@ -32,18 +38,20 @@ WARM_FROM = (39.9981, -83.0400)
 WARM_TO = (40.0309, -83.0291)
 
 _STORES: dict[str, Any] = {}
+HEARTBEAT_MAX_S = 5.0  # at least this often: leases, the queue and retention
+RETENTION_CHECK_S = 3600.0
 
 WORKER_CRASHED = {"type": "urn:phev-planner:problem:worker-crashed", "title": "Worker crashed", "status": 503,
                   "detail": "the worker process computing this request stopped (out of memory?); try again, "
                             "or lower soc_points / round_trips"}
 
 
-def _store(path: str):
+def _store(target: str):
     from app.store import Store
 
-    if path not in _STORES:
-        _STORES[path] = Store(path)
-    return _STORES[path]
+    if target not in _STORES:
+        _STORES[target] = Store(target, pool_size=1, migrate=False)
+    return _STORES[target]
 
 
 def warm_up(strategies: bool = True) -> dict[str, float]:
@@ -110,25 +118,42 @@ def _problem_dict(exc: BaseException) -> dict[str, Any]:
     return p.to_dict()
 
 
-def run_plan(store_path: str, job_id: str, request: dict[str, Any], options: dict[str, Any]) -> dict[str, Any]:
-    """Worker: compute a plan, recording progress and the result (or the error) in the store."""
+def _hold(hold_file: str | None) -> None:
+    """Tests only (``PHEV_TEST_HOLD_FILE``): wait while the file exists."""
+    while hold_file is not None and os.path.exists(hold_file):
+        time.sleep(0.05)
+
+
+def run_plan(store_target: str, job_id: str, request: dict[str, Any], options: dict[str, Any],
+             attempt: int | None = None, hold_file: str | None = None) -> dict[str, Any]:
+    """Worker: compute a plan, recording progress and the result (or the error) in the store.
+
+    Writes carry ``attempt``: if the job was meanwhile retried elsewhere or failed, they are
+    ignored (``stale: True`` in the answer) and nothing is stored twice."""
+    import socket
+
     from app.services.planner import PlanOptions, plan
 
-    store = _store(store_path)
+    store = _store(store_target)
+    where = f"{os.getpid()}@{socket.gethostname()}"
+    first = [True]
 
     def progress(stage: str, fraction: float) -> None:  # once per stage: a handful of writes
-        store.job_progress(job_id, stage, fraction)
+        store.job_progress(job_id, stage, fraction, attempt, worker=where if first[0] else None)
+        first[0] = False
+        _hold(hold_file)
 
     try:
+        progress("started", 0.0)
         origin = (request["origin"]["lat_deg"], request["origin"]["lon_deg"])
         dest = (request["destination"]["lat_deg"], request["destination"]["lon_deg"])
         p = plan(origin, dest, PlanOptions(**options), progress=progress)
-        store.finish_job(job_id, request, p)
-        return {"ok": True, "plan": p}
+        stored = store.finish_job(job_id, request, p, attempt)
+        return {"ok": True, "plan": p, "stale": not stored}
     except BaseException as exc:  # noqa: BLE001 -- reported, never raised across the pool
         prob = _problem_dict(exc)
         try:
-            store.fail_job(job_id, prob)
+            store.fail_job(job_id, prob, attempt)
         except Exception:
             log.error("could not record the failure of job %s:\n%s", job_id, traceback.format_exc())
         return {"ok": False, "problem": prob}
@@ -161,57 +186,66 @@ def run_simulation(cycle, vehicle: str, strategies: list[tuple[str, dict[str, An
 
 
 class JobRunner:
-    """The pool, and how many submissions are pending."""
+    """The executor, this server's jobs and their leases, and how much work is pending."""
 
-    def __init__(self, kind: str, workers: int, warm: bool) -> None:
-        self.kind, self.workers, self.warm = kind, workers, warm
-        self._executor: Executor | None = None
+    def __init__(self, settings, store) -> None:
+        from app.services.executors import make_executor
+
+        self.settings, self.store = settings, store
+        self.kind = settings.executor
+        self.instance = f"{socket.gethostname()[:32]}-{os.getpid()}-{uuid.uuid4().hex[:8]}"
+        self.executor = make_executor(settings.executor, settings.workers, warm=settings.warmup,
+                                      dask_scheduler=settings.dask_scheduler, init=init_worker)
         self._lock = threading.Lock()
+        self._inflight: dict[str, int] = {}  # job id -> attempt, for the heartbeat
+        self._stop = threading.Event()
+        self._beat: threading.Thread | None = None
+        self._next_purge = 0.0
         self.pending = 0
         self.ready = False
         self.stopping = False  # set by shutdown(): work ending now was interrupted, not crashed
+        self.counts = {"claimed": 0, "requeued": 0, "interrupted": 0, "crashed": 0, "purged": 0}
 
-    def _make(self) -> Executor:
-        if self.kind == "thread":
-            return ThreadPoolExecutor(self.workers, thread_name_prefix="phev-worker")
-        threads = max(1, (os.cpu_count() or 1) // self.workers)
-        return ProcessPoolExecutor(self.workers, mp_context=multiprocessing.get_context("spawn"),
-                                   initializer=init_worker, initargs=(self.warm, threads))
+    @property
+    def workers(self) -> int:
+        return self.executor.workers
 
     def start(self) -> list[Future]:
-        """Start the pool; the returned futures finish when every worker is warm."""
-        self._executor = self._make()
-        if self.kind == "process":
-            return [self._executor.submit(ping) for _ in range(self.workers)]
-        return []
+        """Start the executor and the heartbeat; the returned futures finish when every worker is warm."""
+        self.recover()
+        warming = self.executor.start()
+        self._beat = threading.Thread(target=self._heartbeat, name="phev-heartbeat", daemon=True)
+        self._beat.start()
+        return warming
 
     def shutdown(self) -> None:
-        """Stop at once: queued work is cancelled and running workers are terminated (their jobs
-        then read as failed at the next start, see :meth:`app.store.Store.fail_unfinished`)."""
+        """Stop at once: this server's unfinished jobs are released (their leases expire now, so
+        another replica or the next start retries them or marks them interrupted), queued work
+        is cancelled and running workers are terminated."""
         self.ready = False
         self.stopping = True
-        ex, self._executor = self._executor, None
-        if ex is None:
-            return
-        procs = list(getattr(ex, "_processes", {}).values()) if isinstance(ex, ProcessPoolExecutor) else []
-        ex.shutdown(wait=False, cancel_futures=True)
-        for p in procs:
-            if p.is_alive():
-                p.terminate()
-        for p in procs:
-            p.join(5)
+        self._stop.set()
+        with self._lock:
+            ids = list(self._inflight)
+        if ids:
+            try:
+                self.store.release_jobs(self.instance, ids)
+            except Exception:  # noqa: BLE001 -- the leases then expire on their own
+                log.warning("could not release %d job(s) at shutdown:\n%s", len(ids), traceback.format_exc())
+        self.executor.shutdown()
+        if self._beat is not None:
+            self._beat.join(5)
 
+    # ---- submissions -------------------------------------------------------------------
     def submit(self, fn, *args) -> Future:
         with self._lock:
-            assert self._executor is not None, "the job runner is not started"
-            try:
-                fut = self._executor.submit(fn, *args)
-            except BrokenProcessPool:  # a worker died (e.g. out of memory): start a new pool
-                log.error("worker pool broken; restarting it")
-                self._executor.shutdown(wait=False, cancel_futures=True)
-                self._executor = self._make()
-                fut = self._executor.submit(fn, *args)
             self.pending += 1
+        try:
+            fut = self.executor.submit(fn, *args)
+        except BaseException:
+            with self._lock:
+                self.pending -= 1
+            raise
         fut.add_done_callback(self._done)
         return fut
 
@@ -219,12 +253,90 @@ class JobRunner:
         with self._lock:
             self.pending -= 1
 
+    def submit_plan(self, job_id: str, request: dict[str, Any], options: dict[str, Any], attempt: int) -> Future:
+        """Run a plan job this server owns (created with ``owner=self.instance`` or claimed)."""
+        s = self.settings
+        with self._lock:
+            self._inflight[job_id] = attempt
+        hold = str(s.test_hold_file) if s.test_hold_file is not None else None
+        try:
+            fut = self.submit(run_plan, s.store_target, job_id, request, options, attempt, hold)
+        except BaseException:
+            with self._lock:
+                self._inflight.pop(job_id, None)
+            raise
+        fut.job_id = job_id  # type: ignore[attr-defined]
+
+        def done(f: Future) -> None:
+            with self._lock:
+                self._inflight.pop(job_id, None)
+            if self.stopping or f.cancelled() or f.exception() is None:
+                return  # released at shutdown, or the worker recorded the outcome itself
+            self.counts["crashed"] += 1
+            problem = WORKER_CRASHED | {"detail": f"{WORKER_CRASHED['detail']} ({f.exception()!s})"}
+            try:
+                self.store.fail_job(job_id, problem, attempt)
+            except Exception:  # noqa: BLE001
+                log.error("could not record the crash of job %s:\n%s", job_id, traceback.format_exc())
+
+        fut.add_done_callback(done)
+        return fut
+
+    # ---- leases ------------------------------------------------------------------------
+    def recover(self) -> None:
+        """Jobs whose owner's lease expired: retry (attempts left) or interrupted."""
+        requeued, failed = self.store.recover_expired(self.settings.job_max_attempts)
+        self.counts["requeued"] += requeued
+        self.counts["interrupted"] += failed
+        if requeued or failed:
+            log.warning("jobs of a stopped server: %d back in the queue, %d interrupted", requeued, failed)
+
+    def claim(self) -> int:
+        """Take queued jobs (any replica's) while a worker is free."""
+        from app.schemas import PlanRequest
+
+        free = self.workers - self.pending
+        if not self.ready or self.stopping or free <= 0:
+            return 0
+        claimed = self.store.claim_jobs(self.instance, free, self.settings.job_lease_s)
+        for job_id, request, attempt in claimed:
+            try:
+                options = PlanRequest.model_validate(request).options_dict()
+            except Exception as exc:  # noqa: BLE001 -- e.g. a request from an older release
+                self.store.fail_job(job_id, _problem_dict(exc), attempt)
+                continue
+            self.submit_plan(job_id, request, options, attempt)
+        self.counts["claimed"] += len(claimed)
+        return len(claimed)
+
+    def beat(self) -> None:
+        """One heartbeat: renew leases, recover expired jobs, claim queued ones, retention."""
+        s = self.settings
+        with self._lock:
+            ids = list(self._inflight)
+        self.store.renew_leases(self.instance, s.job_lease_s, ids)
+        self.recover()
+        self.claim()
+        if s.plan_retention_days is not None and time.time() >= self._next_purge:
+            self.counts["purged"] += self.store.purge_before(time.time() - s.plan_retention_days * 86400.0)
+            self._next_purge = time.time() + RETENTION_CHECK_S
+
+    def _heartbeat(self) -> None:
+        period = min(HEARTBEAT_MAX_S, self.settings.job_lease_s / 3.0)
+        while not self._stop.wait(period):
+            try:
+                self.beat()
+            except Exception:  # noqa: BLE001 -- a store hiccup: the next beat tries again
+                log.error("job heartbeat failed:\n%s", traceback.format_exc())
+
     @staticmethod
     async def wait(fut: Future, timeout_s: float) -> dict[str, Any] | None:
         """The worker's answer, or None if it is still running after ``timeout_s``."""
+        from app.services.executors import WorkerCrashed
+
         try:
             return await asyncio.wait_for(asyncio.shield(asyncio.wrap_future(fut)), timeout_s)
         except TimeoutError:
             return None
-        except BrokenProcessPool:
+        except (WorkerCrashed, BrokenProcessPool):
             return {"ok": False, "problem": WORKER_CRASHED}
