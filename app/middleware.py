@@ -72,5 +72,5 @@ class LimitsAndMetrics:
             route = scope.get("route")
             path = getattr(route, "path", None) or ("unmatched" if status[0] == 404 else "other")
             method = scope.get("method", "")
-            self.metrics.requests.inc(method, path, str(status[0]))
-            self.metrics.latency.observe(time.perf_counter() - t0, method, path)
+            self.metrics.requests.labels(method, path, str(status[0])).inc()
+            self.metrics.latency.labels(method, path).observe(time.perf_counter() - t0)

@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
-from fastapi import APIRouter
-from fastapi.responses import PlainTextResponse
+from fastapi import APIRouter, Request
+from fastapi.responses import PlainTextResponse, Response
 
 from app.deps import ServicesDep
 from app.problems import ApiProblem
@@ -32,6 +32,10 @@ async def readyz(svc: ServicesDep) -> Health:
 
 @router.get("/metrics", response_class=PlainTextResponse, summary="Prometheus metrics",
             responses={200: {"content": {"text/plain": {"schema": {"type": "string"}}}}})
-async def metrics(svc: ServicesDep) -> PlainTextResponse:
-    """Request counts and latencies per route, plan stage timings, pending work (text format 0.0.4)."""
-    return PlainTextResponse(svc.metrics.render(), media_type="text/plain; version=0.0.4; charset=utf-8")
+async def metrics(svc: ServicesDep, request: Request) -> Response:
+    """Request counts and latencies per route, plan stage timings, pending work.
+
+    Prometheus text format 0.0.4, or OpenMetrics when the scraper's ``Accept`` asks for it.
+    """
+    body, content_type = svc.metrics.render(request.headers.get("accept", ""))
+    return Response(body, media_type=content_type)

@@ -52,7 +52,7 @@ def _record(svc: Services, fut) -> None:
             if svc.runner.stopping:  # the server is stopping and terminated the worker
                 problem = interrupted_problem()
             else:
-                svc.metrics.jobs.inc("crashed")
+                svc.metrics.jobs.labels("crashed").inc()
                 problem = WORKER_CRASHED | {"detail": f"{WORKER_CRASHED['detail']} ({exc!r})"}
             if job_id:
                 try:
@@ -61,12 +61,12 @@ def _record(svc: Services, fut) -> None:
                     pass
             return
         if res.get("ok"):
-            svc.metrics.jobs.inc("succeeded")
+            svc.metrics.jobs.labels("succeeded").inc()
             for stage, t in (res["plan"].get("timings_s") or {}).items():
                 if t is not None:
-                    svc.metrics.stages.observe(float(t), stage)
+                    svc.metrics.stages.labels(stage).observe(float(t))
         else:
-            svc.metrics.jobs.inc("failed")
+            svc.metrics.jobs.labels("failed").inc()
 
     fut.add_done_callback(done)
 

@@ -51,14 +51,36 @@ def test_healthz_and_readyz(client):
 
 
 def test_metrics_prometheus_text(client, short_plan):
-    text = client.get("/metrics").text
-    assert client.get("/metrics").headers["content-type"].startswith("text/plain")
-    assert '# TYPE phev_http_requests_total counter' in text
-    assert 'phev_http_requests_total{method="POST",route="/v1/plans",status="201"}' in text
-    assert 'phev_http_request_duration_seconds_bucket{method="POST",route="/v1/plans",le="+Inf"}' in text
-    assert 'phev_plan_stage_seconds_count{stage="route"}' in text
-    assert 'phev_plan_stage_seconds_count{stage="strategy:aecms"}' in text
-    assert "phev_jobs_pending 0" in text
+    from prometheus_client.parser import text_string_to_metric_families
+
+    r = client.get("/metrics")
+    assert r.headers["content-type"].startswith("text/plain")
+    fams = {f.name: f for f in text_string_to_metric_families(r.text)}
+    assert fams["phev_http_requests"].type == "counter"  # exposed as phev_http_requests_total
+
+    def has(name: str, **labels: str) -> bool:
+        return any(s.name == name and s.labels == labels and s.value >= 1
+                   for f in fams.values() for s in f.samples)
+
+    assert has("phev_http_requests_total", method="POST", route="/v1/plans", status="201")
+    assert has("phev_http_request_duration_seconds_bucket", method="POST", route="/v1/plans", le="+Inf")
+    assert has("phev_plan_stage_seconds_count", stage="route")
+    assert has("phev_plan_stage_seconds_count", stage="strategy:aecms")
+    assert [s.value for s in fams["phev_jobs_pending"].samples] == [0.0]
+
+
+def test_metrics_count_requests(client):
+    from prometheus_client.parser import text_string_to_metric_families
+
+    def healthz_count() -> float:
+        fams = text_string_to_metric_families(client.get("/metrics").text)
+        return sum(s.value for f in fams for s in f.samples if s.name == "phev_http_requests_total"
+                   and s.labels == {"method": "GET", "route": "/healthz", "status": "200"})
+
+    before = healthz_count()
+    for _ in range(3):
+        client.get("/healthz")
+    assert healthz_count() == before + 3
 
 
 @pytest.mark.parametrize("page,asset", [("/docs", "swagger-ui-bundle.js"), ("/redoc", "redoc.standalone.js")])
