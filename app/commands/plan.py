@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import sys
+from collections.abc import Callable, Iterator
 from typing import Any
 
 
@@ -82,18 +84,41 @@ def run(args: argparse.Namespace) -> int:
         use_grade=not args.no_grade, driver=args.driver, compare_routes=args.compare_routes,
         full_velocity=args.full_velocity,
     )
-    tty = sys.stderr.isatty()
+    if sys.stderr.isatty():
+        with stage_bar() as progress:
+            result = plan(origin, dest, opts, progress=progress)
+    else:
+        def log_stage(stage: str, frac: float) -> None:
+            if not args.json:  # a log (pipe or file) gets one line per stage
+                print(f"[{frac:4.0%}] {stage}", file=sys.stderr, flush=True)
 
-    def progress(stage: str, frac: float) -> None:
-        if tty or not args.json:
-            print(f"[{frac:4.0%}] {stage}", file=sys.stderr, flush=True)
-
-    result = plan(origin, dest, opts, progress=progress)
+        result = plan(origin, dest, opts, progress=log_stage)
     if args.json:
         print(json.dumps(result))
     else:
         print(format_plan(result))
     return 0
+
+
+@contextlib.contextmanager
+def stage_bar() -> Iterator[Callable[[str, float], None]]:
+    """A rich progress bar on stderr for the plan's stages; yields the ``progress`` callback.
+
+    Transient: it disappears when the plan is done, leaving the table (or JSON) alone.
+    """
+    from rich.console import Console
+    from rich.progress import BarColumn, Progress, TaskProgressColumn, TextColumn, TimeElapsedColumn
+
+    bar = Progress(TextColumn("plan"), BarColumn(), TaskProgressColumn(),
+                   TextColumn("{task.description}"), TimeElapsedColumn(),
+                   console=Console(stderr=True), transient=True)
+    task = bar.add_task("route", total=1.0)
+
+    def progress(stage: str, frac: float) -> None:
+        bar.update(task, completed=frac, description=stage)
+
+    with bar:
+        yield progress
 
 
 def format_plan(p: dict[str, Any]) -> str:

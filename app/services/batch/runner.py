@@ -72,47 +72,47 @@ def run_points(points: Iterable[dict[str, Any]], *, scheduler: str | None = None
         q = complete(**{k: v for k, v in p.items() if k != "_index"})
         q["_index"] = i
         pts.append(q)
-    bar = Progress(len(pts), label=label, enabled=progress)
-    t0 = time.perf_counter()
-    rows: list[dict[str, Any]] = []
-    if scheduler is None and workers == 0:
-        batches = make_batches(pts, 1, batch_size)
-        for b in batches:
-            out = run_batch(b, traces)
-            rows.extend(out)
-            bar.update(len(out), sum(r["status"] != "ok" for r in out))
-        n_workers, where = 0, "serial (this process)"
-    else:
-        from distributed import Client, as_completed
-
-        cluster = None
-        if scheduler is None:
-            cluster = local_cluster(workers)
-            client = Client(cluster)
-            where = f"LocalCluster ({len(cluster.workers)} workers x 1 thread, 127.0.0.1)"
-        else:
-            client = Client(scheduler, timeout="10s")
-            where = f"Dask scheduler {scheduler}"
-        try:
-            n_workers = max(1, len(client.scheduler_info().get("workers", {})))
-            batches = make_batches(pts, n_workers, batch_size)
-            futures = {client.submit(run_batch, b, traces, pure=False): b for b in batches}
-            for fut in as_completed(futures):
-                b = futures[fut]
-                try:
-                    out = fut.result()
-                except Exception as exc:  # the task itself died (worker lost, unpicklable...)
-                    out = []
-                    for p in b:
-                        r = error_row({k: v for k, v in p.items() if k != "_index"}, exc)
-                        r["_index"] = p["_index"]
-                        out.append(r)
+    with Progress(len(pts), label=label, enabled=progress) as bar:
+        t0 = time.perf_counter()
+        rows: list[dict[str, Any]] = []
+        if scheduler is None and workers == 0:
+            batches = make_batches(pts, 1, batch_size)
+            for b in batches:
+                out = run_batch(b, traces)
                 rows.extend(out)
                 bar.update(len(out), sum(r["status"] != "ok" for r in out))
-        finally:
-            client.close()
-            if cluster is not None:
-                cluster.close()
+            n_workers, where = 0, "serial (this process)"
+        else:
+            from distributed import Client, as_completed
+
+            cluster = None
+            if scheduler is None:
+                cluster = local_cluster(workers)
+                client = Client(cluster)
+                where = f"LocalCluster ({len(cluster.workers)} workers x 1 thread, 127.0.0.1)"
+            else:
+                client = Client(scheduler, timeout="10s")
+                where = f"Dask scheduler {scheduler}"
+            try:
+                n_workers = max(1, len(client.scheduler_info().get("workers", {})))
+                batches = make_batches(pts, n_workers, batch_size)
+                futures = {client.submit(run_batch, b, traces, pure=False): b for b in batches}
+                for fut in as_completed(futures):
+                    b = futures[fut]
+                    try:
+                        out = fut.result()
+                    except Exception as exc:  # the task itself died (worker lost, unpicklable...)
+                        out = []
+                        for p in b:
+                            r = error_row({k: v for k, v in p.items() if k != "_index"}, exc)
+                            r["_index"] = p["_index"]
+                            out.append(r)
+                    rows.extend(out)
+                    bar.update(len(out), sum(r["status"] != "ok" for r in out))
+            finally:
+                client.close()
+                if cluster is not None:
+                    cluster.close()
     rows.sort(key=lambda r: r["_index"])
     for r in rows:
         r.pop("_index", None)
