@@ -48,9 +48,9 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         return 130
     except Exception as exc:  # domain errors become one readable line and exit code 2
-        from app.errors import is_user_error
+        from app.errors import MissingExtraError, is_user_error
 
-        if is_user_error(exc):
+        if is_user_error(exc) or isinstance(exc, MissingExtraError):
             print(f"error: {exc}", file=sys.stderr)
             return 2
         raise

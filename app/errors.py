@@ -8,5 +8,10 @@ problem+json 4xx responses. Anything else is a bug.
 from __future__ import annotations
 
 
+class MissingExtraError(RuntimeError):
+    """An optional extra a CLI command needs is not installed; the message says how to install
+    it. The CLI prints it as one line (exit code 2); the HTTP service never needs an extra."""
+
+
 def is_user_error(exc: BaseException) -> bool:
     return isinstance(exc, (ValueError, LookupError, FileNotFoundError))

@@ -12,6 +12,9 @@ ENV PYTHONDONTWRITEBYTECODE=1 \
     PHEV_DATA_DIR=/data \
     NUMBA_CACHE_DIR=/tmp/numba-cache
 
+# The API image installs no extra; the Dask scheduler/workers of compose.yaml build this file
+# with EXTRAS="[sweep]" (dask[distributed], pyarrow, pyyaml) as a second image.
+ARG EXTRAS=""
 WORKDIR /app
 # The bundled data (road graphs, DEMs, cycles, vehicles) is package data of gis/ and simcore/.
 COPY pyproject.toml README.md ./
@@ -19,7 +22,7 @@ COPY app ./app
 COPY gis ./gis
 COPY simcore ./simcore
 COPY research ./research
-RUN pip install . \
+RUN pip install ".${EXTRAS}" \
  && useradd --system --uid 10001 --home-dir /data --create-home phev \
  && mkdir -p /tmp/numba-cache && chown phev /tmp/numba-cache
 

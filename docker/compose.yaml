@@ -20,10 +20,16 @@ services:
   # Started only with the "dask" profile:
   #   docker compose -f docker/compose.yaml --profile dask up -d --scale dask-worker=4
   #   phev-planner sweep --scheduler tcp://127.0.0.1:8786 --kp 0.5,1,2,4 --cycle udds,hwfet --out /tmp/sweep
-  # The workers build the same image, so they run the same code as the client. Ports are
-  # published on the host's loopback only; the dashboard stays off.
+  # Scheduler and workers share one image: the API's Dockerfile built with the "sweep" extra
+  # (Dask, pyarrow), so they run the same code as the client; the API image stays without it.
+  # Ports are published on the host's loopback only; the dashboard stays off.
   dask-scheduler:
-    image: phev-planner:latest
+    build:
+      context: ..
+      dockerfile: docker/Dockerfile
+      args:
+        EXTRAS: "[sweep]"
+    image: phev-planner-sweep:latest
     profiles: ["dask"]
     command: ["dask", "scheduler", "--host", "0.0.0.0", "--port", "8786", "--no-dashboard"]
     ports:
@@ -35,7 +41,7 @@ services:
       retries: 5
 
   dask-worker:
-    image: phev-planner:latest
+    image: phev-planner-sweep:latest
     profiles: ["dask"]
     depends_on:
       dask-scheduler:

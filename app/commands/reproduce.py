@@ -32,6 +32,10 @@ def register(subparsers: Any) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from app.services.batch.extra import require_sweep_extra
+
+    serial = args.scheduler is None and args.workers == 0
+    require_sweep_extra("reproduce", ["pyarrow"] if serial else ["distributed", "pyarrow"])
     t0 = time.perf_counter()
     out = reproduce(args.out, quick=args.quick, scheduler=args.scheduler, workers=args.workers,
                     progress=not args.no_progress)

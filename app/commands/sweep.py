@@ -86,6 +86,9 @@ def load_spec(path: str | Path) -> dict[str, Any]:
     path = Path(path)
     text = path.read_text(encoding="utf-8")
     if path.suffix.lower() in (".yaml", ".yml"):
+        from app.services.batch.extra import require_sweep_extra
+
+        require_sweep_extra("sweep", ["yaml"])
         import yaml
 
         data = yaml.safe_load(text) or {}
@@ -180,7 +183,10 @@ def grid_points(axes: dict[str, list[Any]]) -> list[dict[str, Any]]:
 
 def run(args: argparse.Namespace) -> int:
     from app.services.batch import report_failures, run_points, write_results
+    from app.services.batch.extra import require_sweep_extra
 
+    serial = args.scheduler is None and args.workers == 0
+    require_sweep_extra("sweep", ["pyarrow"] if serial else ["distributed", "pyarrow"])
     axes = spec_from_args(args)
     points = grid_points(axes)
     print(f"sweep: {len(points)} points over {', '.join(f'{k} ({len(v)})' for k, v in axes.items() if len(v) > 1) or 'one point'}",

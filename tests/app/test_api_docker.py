@@ -41,4 +41,14 @@ def test_compose_has_dask_services_for_sweeps():
     assert sched["profiles"] == ["dask"] and worker["profiles"] == ["dask"]
     assert sched["ports"] == ["127.0.0.1:8786:8786"]  # loopback only
     assert "tcp://dask-scheduler:8786" in worker["command"]
-    assert worker["image"] == sched["image"] == spec["services"]["api"]["image"]
+    # one image for scheduler and workers: the API's Dockerfile with the "sweep" extra
+    assert worker["image"] == sched["image"] != spec["services"]["api"]["image"]
+    assert sched["build"]["dockerfile"] == spec["services"]["api"]["build"]["dockerfile"]
+    assert sched["build"]["args"]["EXTRAS"] == "[sweep]"
+    assert "args" not in spec["services"]["api"]["build"]  # the service image has no extra
+    dockerfile = (ROOT / "docker/Dockerfile").read_text()
+    assert 'ARG EXTRAS=""' in dockerfile and 'pip install ".${EXTRAS}"' in dockerfile
+    import tomllib
+
+    extras = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["optional-dependencies"]
+    assert any(r.startswith("dask[distributed]") for r in extras["sweep"])
