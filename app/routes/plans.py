@@ -46,16 +46,16 @@ def _record(svc: Services, fut) -> None:
             return
         if f.exception() is not None:
             if not svc.runner.stopping:
-                svc.metrics.jobs.inc("crashed")
+                svc.metrics.jobs.labels("crashed").inc()
             return
         res = f.result()
         if res.get("ok"):
-            svc.metrics.jobs.inc("succeeded")
+            svc.metrics.jobs.labels("succeeded").inc()
             for stage, t in (res["plan"].get("timings_s") or {}).items():
                 if t is not None:
-                    svc.metrics.stages.observe(float(t), stage)
+                    svc.metrics.stages.labels(stage).observe(float(t))
         else:
-            svc.metrics.jobs.inc("failed")
+            svc.metrics.jobs.labels("failed").inc()
 
     fut.add_done_callback(done)
 
