@@ -48,9 +48,9 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         return 130
     except Exception as exc:  # a user's error becomes one readable line and exit code 2; a bug, a traceback
-        from app.errors import is_user_error, user_message
+        from app.errors import MissingExtraError, is_user_error, user_message
 
-        if is_user_error(exc, "cli"):
+        if is_user_error(exc, "cli") or isinstance(exc, MissingExtraError):
             print(f"error: {user_message(exc, 'cli')}", file=sys.stderr)
             return 2
         raise

@@ -33,7 +33,7 @@ def get_services(request: Request) -> Services:
 ServicesDep = Annotated[Services, Depends(get_services)]
 
 
-def get_owner(request: Request) -> str | None:
+def get_api_key_id(request: Request) -> str | None:
     """The id of the API key that authenticated this request (None when keys are off).
 
     Plans and jobs are stored with it and read back only by the same key.
@@ -41,4 +41,4 @@ def get_owner(request: Request) -> str | None:
     return getattr(request.state, "api_key_id", None)
 
 
-OwnerDep = Annotated[str | None, Depends(get_owner)]
+ApiKeyDep = Annotated[str | None, Depends(get_api_key_id)]

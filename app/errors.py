@@ -78,3 +78,8 @@ def user_message(exc: BaseException, surface: Surface) -> str:
         return str(exc)
     hint = REMEDIES.get(getattr(exc, "remedy", None) or "", {}).get(surface)
     return f"{message}; {hint}" if hint else message
+
+
+class MissingExtraError(RuntimeError):
+    """An optional extra a CLI command needs is not installed; the message says how to install
+    it. The CLI prints it as one line (exit code 2); the HTTP service never needs an extra."""

@@ -115,8 +115,8 @@ class LimitsAndMetrics:
             route = scope.get("route")
             rpath = getattr(route, "path", None) or ("unmatched" if status[0] == 404 else "other")
             method = scope.get("method", "")
-            self.metrics.requests.inc(method, rpath, str(status[0]))
-            self.metrics.latency.observe(time.perf_counter() - t0, method, rpath)
+            self.metrics.requests.labels(method, rpath, str(status[0])).inc()
+            self.metrics.latency.labels(method, rpath).observe(time.perf_counter() - t0)
 
     def _admit(self, scope, headers: dict[str, str], path: str) -> None:
         """Head size, key, rate limit, body size by Content-Length and media type; raises ApiProblem.
