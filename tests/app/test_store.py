@@ -116,6 +116,16 @@ def test_heartbeat_and_release(store):
     assert store.get_job("b")["status"] == "queued" and store.get_job("b")["owner"] == "other"
 
 
+def test_plans_and_jobs_are_read_back_only_by_their_api_key(store):
+    store.create_job("k", "plan", {}, owner="me", lease_s=30.0, api_key_id="alice")
+    assert store.get_job("k", "bob") is None and store.get_job("k", "alice")["id"] == "k"
+    assert store.finish_job("k", {}, PLAN, attempt=1)
+    assert store.get_plan("k", "bob") is None and store.get_plan("k", "alice")[1] == PLAN
+    assert store.get_plan("k")[1] == PLAN  # without keys (None) every plan is readable
+    assert not store.delete_plan("k", "bob") and store.get_plan("k") is not None
+    assert store.delete_plan("k", "alice") and store.get_plan("k") is None
+
+
 def test_schema_matches_the_migrations(store):
     """The tables the code uses are exactly what the migrations build (alembic autogenerate diff)."""
     from alembic.autogenerate import compare_metadata
@@ -123,7 +133,7 @@ def test_schema_matches_the_migrations(store):
 
     from app.store.tables import metadata
 
-    assert store.revision() == "0002"
+    assert store.revision() == "0003"
     with store.engine.connect() as conn:
         diff = compare_metadata(MigrationContext.configure(conn), metadata)
     assert diff == []
