@@ -156,7 +156,7 @@ def test_a_store_of_the_first_release_is_migrated_in_place(tmp_path):
         db.execute("INSERT INTO plans VALUES ('old', 1700000000.5, '{}', ?)", (json.dumps(PLAN),))
         db.execute("INSERT INTO jobs VALUES ('run', 'plan', 'running', 'strategy dp', 0.5, 1, 2, '{}', NULL, NULL)")
     s = Store(path)
-    assert s.revision() == "0002"
+    assert s.revision() == "0003"
     assert s.get_plan("old") == (1700000000.5, PLAN)
     assert s.recover_expired(1) == (0, 1)  # a job the old server left running reads interrupted
     assert s.get_job("run")["error"]["type"].endswith("job-interrupted")
