@@ -1,0 +1,271 @@
+"""numba kernels of the eco-velocity DP (:mod:`simcore.eco_velocity`): the stage-cost surface
+over (speed, wheel power), the per-segment transition costs, the backward recursion for one
+time price, and the forward read-out of the policy."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from simcore.components import layout as L
+from simcore.components.battery import battery_current_a
+from simcore.powertrain import (
+    CTX_SIZE,
+    N_FLOW,
+    braking_flows,
+    candidate_grid,
+    evaluate_candidates,
+    step_setup,
+)
+
+
+HULL_MAX = 24  # most power-split options kept per (speed, power) cell
+
+
+@njit(cache=True)
+def candidate_hulls(pt, v_axis, p_axis, control_step_w, max_cand, voc_v):
+    """The power-split options that can be optimal for some equivalence factor, per cell.
+
+    At speed ``v_axis[iv]`` and wheel power ``p_axis[ip]`` every feasible candidate of
+    :func:`simcore.powertrain.build_candidates` (braking: the full regeneration of
+    :func:`braking_flows`) is a point (equivalent battery power ``V_oc I`` [W], fuel rate
+    [g/s]). ``min_j fuel_j + lam * chem_j`` over ``lam >= 0`` is attained on the lower-left
+    convex hull of those points, so only its vertices are kept (``hull_n[iv, ip]`` of them,
+    chem ascending); the rate for any factor is then a min over a few numbers
+    (:func:`rate_from_hulls`). ``pmax[iv]`` is the powertrain's wheel power limit [W]; cells
+    above it copy the last feasible cell (the DP rejects powers above the limit).
+    """
+    nv = v_axis.shape[0]
+    npw = p_axis.shape[0]
+    hf = np.zeros((nv, npw, HULL_MAX))
+    hc = np.zeros((nv, npw, HULL_MAX))
+    hn = np.zeros((nv, npw), dtype=np.int32)
+    pmax = np.zeros(nv)
+    ctx = np.zeros(CTX_SIZE)
+    tmp = np.zeros(N_FLOW)
+    fuel = np.zeros(max_cand)
+    batt = np.zeros(max_cand)
+    rear = np.zeros(max_cand)
+    chem = np.zeros(max_cand)
+    r_d = pt[L.R_DISCHARGE_OHM]
+    r_c = pt[L.R_CHARGE_OHM]
+    for iv in range(nv):
+        v = v_axis[iv]
+        _, _, rear_lo, rear_hi, front_max = step_setup(pt, v, 1e12, ctx)
+        pmax[iv] = rear_hi + front_max
+        for ip in range(npw):
+            p = p_axis[ip]
+            if p <= 0.0:
+                braking_flows(pt, v, p, 1.0, tmp)
+                hf[iv, ip, 0] = 0.0
+                hc[iv, ip, 0] = voc_v * battery_current_a(voc_v, r_d, r_c, tmp[1])
+                hn[iv, ip] = 1
+                continue
+            if p > pmax[iv]:
+                hf[iv, ip] = hf[iv, ip - 1]
+                hc[iv, ip] = hc[iv, ip - 1]
+                hn[iv, ip] = hn[iv, ip - 1]
+                continue
+            first, j_hi, n_grid = candidate_grid(p, rear_lo, rear_hi, front_max, control_step_w)
+            c, _, _ = evaluate_candidates(pt, ctx, p, j_hi, control_step_w, first, n_grid, 0,
+                                          fuel, batt, rear, tmp, math.inf, -math.inf)
+            m = 0
+            for j in range(c):
+                i = battery_current_a(voc_v, r_d, r_c, batt[j])
+                if math.isfinite(i):
+                    fuel[m] = fuel[j]
+                    chem[m] = voc_v * i
+                    m += 1
+            if m == 0:
+                hf[iv, ip] = hf[iv, ip - 1]
+                hc[iv, ip] = hc[iv, ip - 1]
+                hn[iv, ip] = hn[iv, ip - 1]
+                continue
+            order = np.argsort(chem[:m])
+            # lower hull, chem ascending, stopping once fuel no longer falls (lam >= 0)
+            h = 0
+            for q in range(m):
+                x = chem[order[q]]
+                y = fuel[order[q]]
+                if h > 0 and y >= hf[iv, ip, h - 1]:
+                    continue  # more battery for no less fuel: never optimal
+                while h >= 2:
+                    x1 = hc[iv, ip, h - 2]
+                    y1 = hf[iv, ip, h - 2]
+                    x2 = hc[iv, ip, h - 1]
+                    y2 = hf[iv, ip, h - 1]
+                    if (x2 - x1) * (y - y1) - (y2 - y1) * (x - x1) <= 0.0:
+                        h -= 1
+                    else:
+                        break
+                if h < HULL_MAX:
+                    hc[iv, ip, h] = x
+                    hf[iv, ip, h] = y
+                    h += 1
+            hn[iv, ip] = h
+    return hf, hc, hn, pmax
+
+
+@njit(cache=True)
+def rate_from_hulls(hf, hc, hn, lam_g_per_j):
+    """Equivalent fuel rate ``min_j fuel_j + lam chem_j`` [g/s] of every cell."""
+    nv = hn.shape[0]
+    npw = hn.shape[1]
+    rate = np.empty((nv, npw))
+    for iv in range(nv):
+        for ip in range(npw):
+            best = math.inf
+            for q in range(hn[iv, ip]):
+                c = hf[iv, ip, q] + lam_g_per_j * hc[iv, ip, q]
+                if c < best:
+                    best = c
+            rate[iv, ip] = best
+    return rate
+
+
+@njit(cache=True, inline="always")
+def _lookup(rate, pmax, v0, dv, p0, dp, v, p):
+    """Bilinear ``rate`` at (v, p) and the interpolated power limit; inf above the limit."""
+    nv = rate.shape[0]
+    npw = rate.shape[1]
+    x = (v - v0) / dv
+    if x < 0.0:
+        x = 0.0
+    elif x > nv - 1.000001:
+        x = nv - 1.000001
+    i = int(x)
+    wx = x - i
+    pm = (1.0 - wx) * pmax[i] + wx * pmax[i + 1]
+    if p > pm:
+        return math.inf
+    y = (p - p0) / dp
+    if y < 0.0:
+        y = 0.0
+    elif y > npw - 1.000001:
+        y = npw - 1.000001
+    j = int(y)
+    wy = y - j
+    return ((1.0 - wx) * ((1.0 - wy) * rate[i, j] + wy * rate[i, j + 1])
+            + wx * ((1.0 - wy) * rate[i + 1, j] + wy * rate[i + 1, j + 1]))
+
+
+@njit(cache=True)
+def transition_costs(ds, grade, n_state_max, zero, de, t_max, a0, slope, a_floor, decel,
+                     mass, g, cr0, crv, k_aero, rate, pmax, v0, dv, p0, dp, co2_per_g):
+    """CO2 [g] of every admissible transition of every segment, and its first target state.
+
+    Segment ``i`` (node ``i`` to ``i+1``, length ``ds[i]``, mean grade ``grade[i]``) from
+    state ``a`` (specific kinetic energy ``a * de``) to state ``b = lo[i, a] + t``,
+    ``t < cnt[i, a]``: constant acceleration ``(e_b - e_a) / ds`` within
+    ``[-decel, a_max(v_b)]``, ``b <= n_state_max[i + 1]``, ``b = 0`` exactly at zero nodes and
+    ``b >= 1`` elsewhere. ``cost[i, a, t]`` is the stage CO2 at the segment's time-mean speed
+    and wheel power (inf where the powertrain cannot give it).
+    """
+    n_seg = ds.shape[0]
+    m = n_state_max.max() + 1
+    cost = np.full((n_seg, m, t_max), np.inf, dtype=np.float32)
+    lo = np.zeros((n_seg, m), dtype=np.int32)
+    cnt = np.zeros((n_seg, m), dtype=np.int32)
+    for i in range(n_seg):
+        d = ds[i]
+        th = math.atan(grade[i])
+        f_grade = mass * g * math.sin(th)
+        n_cos = mass * g * math.cos(th)
+        for a in range(n_state_max[i] + 1):
+            if a == 0 and not zero[i]:
+                continue
+            if a > 0 and zero[i]:
+                break
+            e_a = a * de
+            va = math.sqrt(2.0 * e_a)
+            # the acceleration law at the segment's end speed (as simcore.velocity's forward pass)
+            v_lin = -slope * d + math.sqrt(slope * slope * d * d + va * va + 2.0 * a0 * d)
+            v_fl = math.sqrt(va * va + 2.0 * a_floor * d)
+            v_hi = v_lin if v_lin > v_fl else v_fl
+            b_hi = int(math.floor(0.5 * v_hi * v_hi / de + 1e-9))
+            b_lo = int(math.ceil((e_a - decel * d) / de - 1e-9))
+            if b_lo < 0:
+                b_lo = 0
+            if zero[i + 1]:
+                if b_lo > 0:
+                    continue
+                b_hi = 0
+            else:
+                if b_lo < 1:
+                    b_lo = 1
+                if b_hi > n_state_max[i + 1]:
+                    b_hi = n_state_max[i + 1]
+            if b_hi < b_lo:
+                continue
+            if b_hi - b_lo + 1 > t_max:
+                b_hi = b_lo + t_max - 1
+            lo[i, a] = b_lo
+            cnt[i, a] = b_hi - b_lo + 1
+            for b in range(b_lo, b_hi + 1):
+                vb = math.sqrt(2.0 * b * de)
+                vm = 0.5 * (va + vb)
+                dt = d / vm
+                acc = (b - a) * de / d
+                force = (cr0 + crv * vm) * n_cos + k_aero * vm * vm + mass * acc + f_grade
+                r = _lookup(rate, pmax, v0, dv, p0, dp, vm, force * vm)
+                cost[i, a, b - b_lo] = r * co2_per_g * dt
+    return cost, lo, cnt
+
+
+@njit(cache=True)
+def backward(cost, lo, cnt, ds, v_state, mu):
+    """Cost-to-go from the start (state 0 at node 0) and the policy for time price ``mu`` [g/s].
+
+    ``pol[i, a]`` is the transition index ``t`` chosen from state ``a`` at node ``i``
+    (-1: no admissible continuation).
+    """
+    n_seg = cost.shape[0]
+    m = cost.shape[1]
+    j_next = np.full(m, np.inf)
+    j_next[0] = 0.0  # the destination: standstill
+    j_cur = np.empty(m)
+    pol = np.full((n_seg, m), -1, dtype=np.int16)
+    for i in range(n_seg - 1, -1, -1):
+        d = ds[i]
+        for a in range(m):
+            best = np.inf
+            bt = -1
+            b0 = lo[i, a]
+            va = v_state[a]
+            for t in range(cnt[i, a]):
+                b = b0 + t
+                jn = j_next[b]
+                if jn == np.inf:
+                    continue
+                c = cost[i, a, t] + mu * 2.0 * d / (va + v_state[b]) + jn
+                if c < best:
+                    best = c
+                    bt = t
+            j_cur[a] = best
+            pol[i, a] = bt
+        j_next, j_cur = j_cur, j_next
+    return j_next[0], pol
+
+
+@njit(cache=True)
+def forward(cost, lo, pol, ds, v_state):
+    """State index at every node from the start's standstill, the moving time [s] and the
+    stage CO2 [g] along the policy (-1 states if the policy breaks)."""
+    n_seg = pol.shape[0]
+    states = np.zeros(n_seg + 1, dtype=np.int64)
+    a = 0
+    time_s = 0.0
+    co2 = 0.0
+    for i in range(n_seg):
+        t = pol[i, a]
+        if t < 0:
+            states[i + 1:] = -1
+            return states, math.inf, math.inf
+        b = lo[i, a] + t
+        time_s += 2.0 * ds[i] / (v_state[a] + v_state[b])
+        co2 += cost[i, a, t]
+        states[i + 1] = b
+        a = b
+    return states, time_s, co2

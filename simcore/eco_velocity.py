@@ -1,0 +1,543 @@
+"""Eco velocity: the speed over distance that minimises a PHEV's CO2 on a road, by dynamic
+programming (the cloud velocity planner of Wollaeger et al., ACC 2012, for this vehicle).
+
+Same input as :mod:`simcore.velocity` (a road profile: limits, curves, stops, grade), same
+output (a 1 Hz :class:`~simcore.cycles.DriveCycle`); the predictor says what a driver will
+do, this module what a driver should do. Strategies then run on the eco cycle as on any other.
+
+Problem
+-------
+Distance grid :math:`s_0 < \\dots < s_N` (a uniform step ``distance_step_m`` plus every
+mandatory stop), state the specific kinetic energy :math:`e = v^2/2` [J/kg] on a uniform grid
+of step ``kinetic_step_j_per_kg``, constant acceleration on each segment
+(:math:`a = (e_{i+1} - e_i) / \\Delta s_i`, exact for the grid), and
+
+.. math::
+    \\min \\sum_i \\Big[c_f\\,H\\big(\\bar v_i, P_i\\big) + \\mu\\Big]\\,\\Delta t_i,
+    \\qquad \\Delta t_i = \\frac{2\\,\\Delta s_i}{v_i + v_{i+1}},\\quad
+    \\bar v_i = \\frac{v_i + v_{i+1}}{2},\\quad P_i = F(\\bar v_i, a_i, \\theta_i)\\,\\bar v_i
+
+subject to
+
+* :math:`v \\le` every limit on the segment: the posted limit, the curve speed
+  :math:`\\sqrt{a_{lat}/\\kappa}`, the turn and yield speeds of :mod:`simcore.velocity` (the
+  predictor's caps with traffic factor 1: the eco driver may use the whole limit);
+* :math:`v = 0` at the origin, the destination and every stop the predictor makes (stop
+  signs always, signals by its deterministic rule), standing there for the same dwell;
+* :math:`-d \\le a_i \\le a_{max}(v_{i+1}) = \\max(a_0 - b\\,v_{i+1}, a_{floor})`, the
+  predictor's comfort limits for the chosen driver (``"typical"``: :math:`a_0` 1.4 m/s²,
+  :math:`b` 0.040 1/s, floor 0.25 m/s², :math:`d` 1.5 m/s², sources in
+  :class:`simcore.velocity.DriverParams`);
+* trip time :math:`\\sum \\Delta t_i + \\sum` dwell :math:`\\le T_{budget}`.
+
+:math:`F` is the road load of thesis eq. 3.1-3.4 and :math:`H(v, P)` the equivalent fuel rate
+of the best power split at that speed and wheel power,
+:math:`\\min_u \\dot m_f(u) + s\\,V_{oc} I(u) / Q_{lhv}` (thesis eq. 4.4), over the same
+candidates the strategies choose from (:func:`simcore.powertrain.build_candidates`), on a
+(speed, power) grid interpolated bilinearly. So the stage cost is fuel + equivalence factor x
+battery energy, and with the factor of the trip's charge-depletion plan velocity and power split
+price battery energy alike.
+
+Why a kinetic-energy grid: a uniform speed grid cannot accelerate at highway speed (a step of
+0.5 m/s at 25 m/s over 20 m needs 0.6 m/s², above the 0.25-0.4 m/s² the acceleration law
+allows there), while a step in :math:`e` is a fixed acceleration quantum
+``kinetic_step_j_per_kg / distance_step_m`` at every speed.
+
+Why a Lagrange weight for the time budget (and not time in the state): the budget couples all
+stages. Adding the time price :math:`\\mu` [g/s] keeps the state one-dimensional, so one solve
+costs :math:`O(N\\,M\\,T)` (nodes x states x admissible transitions, ~10 per state); the
+transition costs without :math:`\\mu` are computed once and each bisection step only re-runs the
+recursion. Trip time falls monotonically as :math:`\\mu` rises, so bisection finds the smallest
+price whose profile meets the budget (:math:`\\mu = 0` if the unconstrained optimum already
+does). A time state would multiply the work by the number of time cells (thousands at 1 s over
+a 40-minute trip). The price of this choice is the duality gap: on a discrete grid some budgets
+lie between two profiles, and the one returned then arrives a little early (the report gives
+both times). The budget is never overrun.
+
+Left out: other traffic (car following, queues), signal timing (a signal the predictor stops at
+is a stop here too, with its mean wait), jerk, and the SOC window (the equivalence factor prices
+battery energy; the strategies enforce the window on the 1 Hz cycle).
+
+References
+----------
+.. [1] M. Wollaeger, S. A. Kumar, S. Onori, D. Filev, U. Ozguner, G. Rizzoni, S. Di Cairano,
+   "Cloud-computing based velocity profile generation for minimum fuel consumption: a dynamic
+   programming based solution," American Control Conference, 2012 (listed in the thesis's
+   front matter).
+.. [2] Thesis eq. 3.1-3.4 (road load), eq. 4.4 (equivalent fuel rate), section 4.2 (DP).
+.. [3] R. Bellman, Dynamic Programming, 1957.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+import time
+from collections import OrderedDict
+from dataclasses import dataclass, field, replace
+from typing import Any
+
+import numpy as np
+
+from simcore import _eco_kernels as K
+from simcore.components import layout as L
+from simcore.cycles import DriveCycle
+from simcore.powertrain import max_candidates
+from simcore.units import GRAVITY_MPS2
+from simcore.vehicle import Vehicle
+
+__all__ = [
+    "EcoRoad",
+    "EcoVelocity",
+    "EcoVelocityError",
+    "TimeBudgetError",
+    "eco_road",
+    "eco_road_from_constraints",
+    "eco_velocity",
+]
+
+#: Default distance step of the DP grid [m] (resolution study in docs/benchmarks.md).
+DISTANCE_STEP_M = 20.0
+#: Default step of the specific kinetic energy v^2/2 [J/kg]: 0.25 m/s^2 per 20 m step.
+KINETIC_STEP_J_PER_KG = 5.0
+#: Steps of the cost surface H(v, P).
+SURFACE_SPEED_STEP_MPS = 0.5
+SURFACE_POWER_STEP_W = 1000.0
+#: A time price so high that the solve is the minimum-time profile [g/s].
+MIN_TIME_PRICE_G_PER_S = 1e7
+
+
+class EcoVelocityError(ValueError):
+    """An eco-velocity problem that cannot be set up (the message says what to change)."""
+
+
+class TimeBudgetError(EcoVelocityError):
+    """The time budget is shorter than the fastest profile within the limits."""
+
+
+@dataclass(frozen=True)
+class EcoRoad:
+    """The road on the DP's distance grid.
+
+    Attributes
+    ----------
+    distance_m : (N,) [m] node positions, strictly increasing, from 0.
+    speed_cap_mps : (N-1,) [m/s] the lowest limit anywhere on each segment (> 0).
+    grade : (N-1,) [-] mean grade of each segment.
+    stop : (N,) bool, speed 0 at this node (the ends and every mandatory stop).
+    dwell_s : (N,) [s] standing time at each node (0 where not a stop).
+    profile_distance_m, profile_grade : the input profile's grade, for the 1 Hz cycle.
+    """
+
+    distance_m: np.ndarray
+    speed_cap_mps: np.ndarray
+    grade: np.ndarray
+    stop: np.ndarray
+    dwell_s: np.ndarray
+    profile_distance_m: np.ndarray
+    profile_grade: np.ndarray
+
+    @property
+    def length_m(self) -> float:
+        return float(self.distance_m[-1] - self.distance_m[0])
+
+    @property
+    def dwell_total_s(self) -> float:
+        return float(np.sum(self.dwell_s))
+
+
+@dataclass(frozen=True)
+class EcoVelocity:
+    """An eco-velocity profile and how it was found.
+
+    ``distance_m``/``speed_mps`` are the DP nodes (speed varies with constant acceleration
+    between them); ``cycle`` is the same motion sampled at 1 Hz, ``sample_distance_m`` the
+    exact position of each sample. ``trip_time_s`` is the exact
+    time (moving + dwell), ``time_budget_s`` the limit it was held to (None: no limit),
+    ``min_time_s`` the fastest profile on the grid. ``time_price_g_per_s`` is the Lagrange
+    weight :math:`\\mu`, ``co2_model_g`` the DP's own estimate (the strategies' 1 Hz replay is
+    the number to report).
+    """
+
+    cycle: DriveCycle
+    sample_distance_m: np.ndarray
+    distance_m: np.ndarray
+    speed_mps: np.ndarray
+    trip_time_s: float
+    time_budget_s: float | None
+    min_time_s: float
+    time_price_g_per_s: float
+    equivalence_factor: float
+    co2_model_g: float
+    solves: int
+    compute_time_s: float
+    options: dict[str, Any] = field(default_factory=dict)
+
+    def summary(self) -> dict[str, Any]:
+        return {"trip_time_s": self.trip_time_s, "time_budget_s": self.time_budget_s,
+                "min_time_s": self.min_time_s, "time_price_g_per_s": self.time_price_g_per_s,
+                "equivalence_factor": self.equivalence_factor, "co2_model_g": self.co2_model_g,
+                "solves": self.solves, "compute_time_s": self.compute_time_s, **self.options}
+
+
+# ---- the road ----------------------------------------------------------------------------------
+def eco_road_from_constraints(fine_distance_m: Any, fine_cap_mps: Any, stop_distance_m: Any,
+                              stop_dwell_s: Any, profile_distance_m: Any, profile_grade: Any,
+                              distance_step_m: float = DISTANCE_STEP_M) -> EcoRoad:
+    """Put speed caps, stops and grade on the DP grid.
+
+    Parameters
+    ----------
+    fine_distance_m, fine_cap_mps : (n,) [m], [m/s]
+        Caps at fine points (e.g. the predictor's 2 m grid), the speed bound at each point;
+        values at stops are ignored (``inf`` means no cap). The route runs from
+        ``fine_distance_m[0]`` to ``fine_distance_m[-1]``.
+    stop_distance_m, stop_dwell_s : (m,) [m], [s]
+        Mandatory stops and their standing time, the ends included or not (they are added).
+    profile_distance_m, profile_grade : (p,) [m], [-]
+        The road grade (mean grade per segment is its exact integral over the segment).
+    distance_step_m : float [m]
+        Node spacing. Nodes within half a step of a stop are dropped, so segments are
+        0.5-1.5 steps long; two stops with no node between get a node half-way.
+
+    Notes
+    -----
+    A segment's cap is the lowest fine cap on it, its two fine neighbours outside included:
+    conservative by at most one fine spacing on each side, and since speed is monotone on a
+    constant-acceleration segment, capping both ends caps the whole segment.
+    """
+    fs = np.asarray(fine_distance_m, dtype=float)
+    fc = np.asarray(fine_cap_mps, dtype=float)
+    if fs.ndim != 1 or fs.size < 2 or fc.shape != fs.shape:
+        raise EcoVelocityError("fine_distance_m and fine_cap_mps must be 1-D arrays of equal length >= 2")
+    if not distance_step_m > 0 or not math.isfinite(distance_step_m):
+        raise EcoVelocityError(f"distance_step_m must be > 0, got {distance_step_m}")
+    s0, s1 = float(fs[0]), float(fs[-1])
+    if not s1 > s0:
+        raise EcoVelocityError("the route has zero length")
+    zs = np.concatenate(([s0], np.asarray(stop_distance_m, dtype=float).ravel(), [s1]))
+    zd = np.concatenate(([0.0], np.asarray(stop_dwell_s, dtype=float).ravel(), [0.0]))
+    if zs.size != zd.size:
+        raise EcoVelocityError("stop_distance_m and stop_dwell_s must have the same length")
+    zs = np.clip(zs, s0, s1)
+    order = np.argsort(zs, kind="stable")
+    zs, zd = zs[order], zd[order]
+    # merge stops closer than a quarter step (the DP cannot stop, launch and stop again there)
+    keep = np.concatenate(([True], np.diff(zs) > 0.25 * distance_step_m))
+    gid = np.cumsum(keep) - 1
+    merged_d = np.zeros(int(keep.sum()))
+    np.maximum.at(merged_d, gid, zd)
+    zs = zs[keep]
+    zs[0], zs[-1] = s0, s1
+    if zs.size < 2:
+        zs = np.array([s0, s1])
+        merged_d = np.array([merged_d[0], 0.0])
+    zd = merged_d
+    n_uni = max(int(math.ceil((s1 - s0) / distance_step_m)), 1)
+    uni = np.linspace(s0, s1, n_uni + 1)[1:-1]
+    near = np.abs(uni[:, None] - zs[None, :]).min(axis=1) < 0.5 * distance_step_m if uni.size else np.zeros(0, bool)
+    uni = uni[~near]
+    mids = 0.5 * (zs[:-1] + zs[1:])
+    nodes = np.unique(np.concatenate((zs, uni)))
+    # a node between any two adjacent stops
+    pos = np.searchsorted(nodes, zs)
+    gap = np.diff(pos) == 1
+    nodes = np.unique(np.concatenate((nodes, mids[gap])))
+    stop = np.isin(nodes, zs)
+    dwell = np.zeros(nodes.size)
+    dwell[np.searchsorted(nodes, zs)] = zd
+    # segment caps from the fine caps (stop points excluded: they are nodes of their own)
+    fcap = fc.copy()
+    at_stop = np.isin(fs, zs)
+    fcap[at_stop] = np.inf
+    lo = np.clip(np.searchsorted(fs, nodes[:-1], side="right") - 1, 0, fs.size - 1)
+    hi = np.clip(np.searchsorted(fs, nodes[1:], side="left"), 0, fs.size - 1)
+    cum_min = _range_min(fcap, lo, hi)
+    if np.any(cum_min <= 0):
+        k = int(np.flatnonzero(cum_min <= 0)[0])
+        raise EcoVelocityError(f"speed cap <= 0 on the segment at {nodes[k]:.0f} m")
+    pd = np.asarray(profile_distance_m, dtype=float)
+    pg = np.asarray(profile_grade, dtype=float)
+    grade = _segment_mean(pd, pg, nodes)
+    return EcoRoad(distance_m=nodes - s0, speed_cap_mps=cum_min, grade=grade, stop=stop, dwell_s=dwell,
+                   profile_distance_m=pd - s0, profile_grade=pg)
+
+
+def _range_min(x: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """min(x[lo[i]:hi[i]+1]) for each i (lo <= hi), by a sparse table."""
+    n = x.size
+    table = [x]
+    k = 1
+    while 2 * k <= n:
+        prev = table[-1]
+        table.append(np.minimum(prev[:-k], prev[k:]))
+        k *= 2
+    length = hi - lo + 1
+    lev = np.floor(np.log2(np.maximum(length, 1))).astype(int)
+    out = np.empty(lo.size)
+    for lv in np.unique(lev):
+        sel = lev == lv
+        t = table[lv]
+        out[sel] = np.minimum(t[lo[sel]], t[hi[sel] - (1 << lv) + 1])
+    return out
+
+
+def _segment_mean(pd: np.ndarray, pg: np.ndarray, nodes: np.ndarray) -> np.ndarray:
+    """Mean of the piecewise-linear grade over each node segment (exact integral)."""
+    if pd.size < 2:
+        return np.full(nodes.size - 1, float(pg[0]) if pg.size else 0.0)
+    cum = np.concatenate(([0.0], np.cumsum(0.5 * (pg[1:] + pg[:-1]) * np.diff(pd))))
+
+    def integral(x):
+        x = np.clip(x, pd[0], pd[-1])
+        i = np.clip(np.searchsorted(pd, x, side="right") - 1, 0, pd.size - 2)
+        gx = np.interp(x, pd, pg)
+        return cum[i] + 0.5 * (pg[i] + gx) * (x - pd[i])
+
+    return np.diff(integral(nodes)) / np.diff(nodes)
+
+
+def eco_road(distance_m: Any, speed_limit_mps: Any, *, stop_distance_m: Any = (), stop_kind: Any = (),
+             curvature_1_m: Any = None, grade: Any = None, turn_angle_deg: Any = None,
+             driver: Any = "typical", seed: int | None = None,
+             distance_step_m: float = DISTANCE_STEP_M) -> EcoRoad:
+    """The eco DP's road from a road profile, with the predictor's own stops and caps.
+
+    Same arguments as :func:`simcore.velocity.predict_velocity`. The caps are the predictor's
+    target speeds with traffic factor 1 (posted limit, curve, turn and yield speeds of the
+    driver's lateral acceleration); the stops are the full stops it makes (stop signs, every
+    other signal by its deterministic rule, or the seeded draw) with their dwell.
+    """
+    from simcore.velocity import road_constraints
+
+    c = road_constraints(distance_m, speed_limit_mps, stop_distance_m=stop_distance_m, stop_kind=stop_kind,
+                         curvature_1_m=curvature_1_m, grade=grade, turn_angle_deg=turn_angle_deg,
+                         driver=_full_limit_driver(driver), seed=seed)
+    return eco_road_from_constraints(c.distance_m, c.cap_mps, c.stop_distance_m, c.stop_dwell_s,
+                                     c.profile_distance_m, c.profile_grade, distance_step_m)
+
+
+def _full_limit_driver(driver: Any):
+    from simcore.velocity import DRIVER_PRESETS, DriverParams
+
+    p = driver if isinstance(driver, DriverParams) else DRIVER_PRESETS.get(str(driver).strip().lower())
+    if p is None:
+        raise EcoVelocityError(f"unknown driver preset {driver!r}; valid presets: {', '.join(DRIVER_PRESETS)}")
+    return replace(p, traffic_factor=1.0)
+
+
+# ---- the cost surface --------------------------------------------------------------------------
+_HULLS: OrderedDict[tuple, tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = OrderedDict()
+_HULL_CACHE_SIZE = 4
+
+
+def cost_surface(vehicle: Vehicle, equivalence_factor: float, *, speed_max_mps: float, power_min_w: float,
+                 control_step_w: float = 1000.0, soc_min: float | None = None, soc_max: float | None = None):
+    """Equivalent fuel rate H(v, P) [g/s] of the best power split (module Notes).
+
+    Returns ``(v_axis, p_axis, rate, pmax)``: speeds [m/s] from 0.5 in 0.5 m/s steps, wheel
+    powers [W] in 1 kW steps from ``power_min_w`` up to the powertrain's largest, the rate and
+    the wheel power limit at each speed [W]. Battery power is weighed at the pack OCV in the
+    middle of the SOC window, as the ECMS strategies do. The candidates' convex hulls do not
+    depend on the factor and are cached per vehicle (a few MB); a new factor costs a min over
+    each cell's hull (about a millisecond).
+    """
+    pt = L.pack(vehicle)
+    smin = vehicle.soc_min if soc_min is None else soc_min
+    smax = vehicle.soc_max if soc_max is None else soc_max
+    voc = float(np.interp(0.5 * (smin + smax), vehicle.ocv_soc, vehicle.ocv_v))
+    v_top = SURFACE_SPEED_STEP_MPS * math.ceil(speed_max_mps / SURFACE_SPEED_STEP_MPS + 1)
+    v_top = max(v_top, 40.0)  # one cached table serves every road up to 144 km/h
+    p_lo = SURFACE_POWER_STEP_W * math.floor(min(power_min_w, -250e3) / SURFACE_POWER_STEP_W)
+    key = (hashlib.sha1(pt.tobytes()).hexdigest(), float(control_step_w), v_top, p_lo, round(voc, 9))
+    hit = _HULLS.get(key)
+    if hit is None:
+        v_axis = np.arange(SURFACE_SPEED_STEP_MPS, v_top + 1e-9, SURFACE_SPEED_STEP_MPS)
+        p_hi = vehicle.mot_max_power_w / vehicle.rear_gear_eff + 400e3  # beyond any limit; trimmed below
+        p_axis = np.arange(p_lo, p_hi + 1e-9, SURFACE_POWER_STEP_W)
+        hf, hc, hn, pmax = K.candidate_hulls(pt, v_axis, p_axis, float(control_step_w),
+                                             max_candidates(vehicle, control_step_w), voc)
+        n_keep = min(int(np.searchsorted(p_axis, pmax.max())) + 2, p_axis.size)
+        hit = (v_axis, p_axis[:n_keep], np.ascontiguousarray(hf[:, :n_keep]), np.ascontiguousarray(hc[:, :n_keep]),
+               np.ascontiguousarray(hn[:, :n_keep]), pmax)
+        _HULLS[key] = hit
+        while len(_HULLS) > _HULL_CACHE_SIZE:
+            _HULLS.popitem(last=False)
+    else:
+        _HULLS.move_to_end(key)
+    v_axis, p_axis, hf, hc, hn, pmax = hit
+    rate = K.rate_from_hulls(hf, hc, hn, float(equivalence_factor) / vehicle.fuel_lhv_j_per_g)
+    return v_axis, p_axis, rate, pmax
+
+
+# ---- the DP ------------------------------------------------------------------------------------
+def eco_velocity(road: EcoRoad, vehicle: Vehicle, *, equivalence_factor: float,
+                 time_budget_s: float | None = None, driver: Any = "typical",
+                 kinetic_step_j_per_kg: float = KINETIC_STEP_J_PER_KG, control_step_w: float = 1000.0,
+                 soc_min: float | None = None, soc_max: float | None = None,
+                 name: str = "eco") -> EcoVelocity:
+    """The CO2-optimal velocity on ``road`` within ``time_budget_s`` (see module docstring).
+
+    Parameters
+    ----------
+    road : EcoRoad
+        From :func:`eco_road` (a road profile) or :func:`eco_road_from_constraints`.
+    vehicle : Vehicle
+    equivalence_factor : float [-]
+        :math:`s` weighing battery energy against fuel (e.g. from the charge-depletion plan,
+        :func:`simcore.replan.charge_depletion_factor`).
+    time_budget_s : float [s], optional
+        Latest arrival, dwells included (e.g. the predicted drive's time x (1 + slack)).
+        ``None``: no limit (the unconstrained optimum).
+    driver : str or DriverParams
+        Whose comfort limits (acceleration law and deceleration) to keep.
+    kinetic_step_j_per_kg : float [J/kg]
+        Step of the state grid in v^2/2.
+    control_step_w : float [W]
+        Resolution of the power-split candidates in the cost surface.
+    soc_min, soc_max : float [-], optional
+        SOC window whose middle sets the OCV weighing battery power (default the vehicle's).
+
+    Raises
+    ------
+    TimeBudgetError
+        If even the fastest profile on the grid arrives after ``time_budget_s``.
+    EcoVelocityError
+        For a grid too coarse to launch from or stop at a node, or bad options.
+    """
+    from simcore.velocity import DriverParams  # noqa: F401  (import cost only when used)
+
+    t0 = time.perf_counter()
+    p = _full_limit_driver(driver)
+    de = float(kinetic_step_j_per_kg)
+    if not (de > 0 and math.isfinite(de)):
+        raise EcoVelocityError(f"kinetic_step_j_per_kg must be > 0, got {kinetic_step_j_per_kg}")
+    if not (equivalence_factor >= 0 and math.isfinite(equivalence_factor)):
+        raise EcoVelocityError(f"equivalence_factor must be >= 0, got {equivalence_factor}")
+    ds = np.diff(road.distance_m)
+    min_ds = float(ds.min())
+    a_launch = max(p.accel_max_mps2 - p.accel_speed_slope_1_s * math.sqrt(2 * de), p.accel_min_mps2)
+    if de > min(a_launch, p.decel_mps2) * min_ds:
+        raise EcoVelocityError(
+            f"kinetic_step_j_per_kg {de:g} is too coarse for the shortest segment ({min_ds:.1f} m): "
+            f"a launch or a stop needs at most {min(a_launch, p.decel_mps2) * min_ds:.2f} J/kg")
+    cap_e = 0.5 * road.speed_cap_mps ** 2
+    node_cap_e = np.minimum(np.concatenate((cap_e, [np.inf])), np.concatenate(([np.inf], cap_e)))
+    n_state_max = np.floor(node_cap_e / de + 1e-9).astype(np.int64)
+    n_state_max[road.stop] = 0
+    if np.any(n_state_max[~road.stop] < 1):
+        k = int(np.flatnonzero((n_state_max < 1) & ~road.stop)[0])
+        raise EcoVelocityError(f"the speed cap at {road.distance_m[k]:.0f} m is below the first speed "
+                               f"state ({math.sqrt(2 * de):.2f} m/s); use a finer kinetic_step_j_per_kg")
+    v_state = np.sqrt(2.0 * de * np.arange(int(n_state_max.max()) + 1))
+    t_max = int(math.ceil((p.accel_max_mps2 + p.decel_mps2) * float(ds.max()) / de)) + 2
+    g = GRAVITY_MPS2
+    power_min = -vehicle.mass_kg * (p.decel_mps2 + g * max(0.0, -float(road.grade.min()))) * float(v_state[-1])
+    v_axis, p_axis, rate, pmax = cost_surface(vehicle, equivalence_factor, speed_max_mps=float(v_state[-1]),
+                                              power_min_w=power_min, control_step_w=control_step_w,
+                                              soc_min=soc_min, soc_max=soc_max)
+    k_aero = 0.5 * vehicle.air_density_kg_m3 * vehicle.frontal_area_m2 * vehicle.drag_coefficient
+    cost, lo, cnt = K.transition_costs(
+        ds, road.grade, n_state_max, road.stop, de, t_max, p.accel_max_mps2, p.accel_speed_slope_1_s,
+        p.accel_min_mps2, p.decel_mps2, vehicle.mass_kg, g, vehicle.cr0, vehicle.crv_s_m, k_aero,
+        rate, pmax, float(v_axis[0]), SURFACE_SPEED_STEP_MPS, float(p_axis[0]), SURFACE_POWER_STEP_W,
+        vehicle.fuel_co2_g_per_g)
+    dwell = road.dwell_total_s
+    solves = 0
+
+    def solve(mu: float):
+        nonlocal solves
+        solves += 1
+        _, pol = K.backward(cost, lo, cnt, ds, v_state, mu)
+        states, moving_s, co2 = K.forward(cost, lo, pol, ds, v_state)
+        return states, moving_s + dwell, co2
+
+    fast = solve(MIN_TIME_PRICE_G_PER_S)
+    if not math.isfinite(fast[1]):
+        raise EcoVelocityError("no admissible profile on this road (a segment the vehicle cannot drive "
+                               "within the limits and its power)")
+    min_time = fast[1]
+    best = solve(0.0)
+    mu = 0.0
+    if time_budget_s is not None and best[1] > time_budget_s:
+        if min_time > time_budget_s + 1e-9:
+            raise TimeBudgetError(
+                f"time budget {time_budget_s:.0f} s is shorter than the fastest profile within the limits "
+                f"({min_time:.0f} s); allow more time (a larger time_slack)")
+        lo_mu, hi_mu, hi_sol = 0.0, 0.5, None
+        while hi_mu < MIN_TIME_PRICE_G_PER_S:
+            cand = solve(hi_mu)
+            if cand[1] <= time_budget_s:
+                hi_sol = cand
+                break
+            lo_mu, hi_mu = hi_mu, hi_mu * 4.0
+        if hi_sol is None:
+            hi_mu, hi_sol = MIN_TIME_PRICE_G_PER_S, fast
+        for _ in range(40):
+            if hi_mu - lo_mu <= 1e-4 * hi_mu:
+                break
+            mid = 0.5 * (lo_mu + hi_mu)
+            cand = solve(mid)
+            if cand[1] <= time_budget_s:
+                hi_mu, hi_sol = mid, cand
+            else:
+                lo_mu = mid
+        mu, best = hi_mu, hi_sol
+    states, trip_time, co2 = best
+    v_nodes = v_state[states]
+    aux_rate = _standstill_rate_g_s(vehicle, equivalence_factor, rate, p_axis)
+    co2_model = float(co2) + aux_rate * dwell * vehicle.fuel_co2_g_per_g
+    cycle, s_k = _cycle_from_nodes(road, v_nodes, name)
+    return EcoVelocity(
+        cycle=cycle, sample_distance_m=s_k, distance_m=road.distance_m.copy(), speed_mps=v_nodes, trip_time_s=float(trip_time),
+        time_budget_s=None if time_budget_s is None else float(time_budget_s), min_time_s=float(min_time),
+        time_price_g_per_s=float(mu), equivalence_factor=float(equivalence_factor), co2_model_g=co2_model,
+        solves=solves, compute_time_s=time.perf_counter() - t0,
+        options={"distance_step_m": float(np.median(ds)), "kinetic_step_j_per_kg": de,
+                 "control_step_w": float(control_step_w), "nodes": int(road.distance_m.size),
+                 "states": int(v_state.size)})
+
+
+def _standstill_rate_g_s(vehicle: Vehicle, s: float, rate: np.ndarray, p_axis: np.ndarray) -> float:
+    """Equivalent fuel rate [g/s] while standing (accessories from the battery)."""
+    j = int(np.argmin(np.abs(p_axis)))
+    return float(rate[0, j])
+
+
+def _cycle_from_nodes(road: EcoRoad, v: np.ndarray, name: str) -> tuple[DriveCycle, np.ndarray]:
+    """Node speeds (constant acceleration between nodes) and dwells → a 1 Hz cycle and the
+    exact position of each sample."""
+    t_k, v_k, s_k, g_k = samples_from_nodes(road.distance_m, v, road.dwell_s, road.profile_distance_m,
+                                            road.profile_grade)
+    return DriveCycle(name, t_k, v_k, g_k), s_k
+
+
+def samples_from_nodes(s, v, dwell_node, s0, grade0):
+    """TEMP: moved to simcore.velocity after the split lands."""
+    ds = np.diff(s)
+    vsum = v[:-1] + v[1:]
+    seg_dt = 2.0 * ds / vsum
+    seg_a = (v[1:] ** 2 - v[:-1] ** 2) / (2.0 * ds)
+    t_arr = np.concatenate(([0.0], np.cumsum(seg_dt))) + np.concatenate(
+        ([0.0], np.cumsum(dwell_node[:-1])))
+    t_dep = t_arr + dwell_node
+    total_s = float(t_arr[-1])
+    t_k = np.arange(int(math.ceil(total_s - 1e-9)) + 1, dtype=float)
+    i = np.clip(np.searchsorted(t_dep, t_k, side="right") - 1, 0, s.size - 2)
+    tau = t_k - t_dep[i]
+    moving = (tau >= 0.0) & (tau <= seg_dt[i])
+    tau_m = np.clip(tau, 0.0, seg_dt[i])
+    v_k = np.where(moving, v[i] + seg_a[i] * tau_m, 0.0)
+    s_k = np.where(moving, s[i] + v[i] * tau_m + 0.5 * seg_a[i] * tau_m ** 2,
+                   np.where(tau < 0.0, s[i], s[i + 1]))
+    v_k = np.clip(v_k, 0.0, np.maximum(v[i], v[i + 1]))
+    eps = 1e-9 * max(1.0, total_s)
+    at_end = moving & (np.abs(tau - seg_dt[i]) <= eps)
+    v_k[at_end], s_k[at_end] = v[i + 1][at_end], s[i + 1][at_end]
+    at_start = moving & (np.abs(tau) <= eps)
+    v_k[at_start], s_k[at_start] = v[i][at_start], s[i][at_start]
+    v_k[0] = 0.0
+    v_k[-1] = 0.0
+    s_k[-1] = s[-1]
+    g_k = np.interp(np.clip(s_k, s0[0], s0[-1]), s0, grade0)
+    return t_k, v_k, s_k, g_k

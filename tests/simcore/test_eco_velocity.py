@@ -1,0 +1,223 @@
+"""Eco velocity (simcore.eco_velocity) against independent references.
+
+* The steady speed minimising CO2 per metre on flat ground, found by a direct scan over speeds
+  and over every rear-axle power of the powertrain model (no cost surface, no DP).
+* A brute-force enumeration of every state sequence on a tiny road (its own feasibility rules).
+* Limits, stops and the time budget checked on the 1 Hz cycle against the input road.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+
+import numpy as np
+import pytest
+
+from simcore import _eco_kernels as K
+from simcore import eco_velocity as E
+from simcore.powertrain import N_FLOW, _rear_limits_w, powertrain_of, traction_flows
+from simcore.vehicle import load_vehicle, road_load_force_n
+
+S_FACTOR = 2.33  # an equivalence factor near CO2 parity on the battery basis
+
+
+@pytest.fixture(scope="module")
+def veh():
+    return load_vehicle("challenge_x_phev")
+
+
+def flat_road(length_m, cap_mps=30.0, stops=(), dwell_s=20.0, step_m=E.DISTANCE_STEP_M):
+    fs = np.arange(0.0, length_m + 1e-9, 2.0)
+    return E.eco_road_from_constraints(fs, np.full(fs.size, cap_mps), list(stops), [dwell_s] * len(stops),
+                                       [0.0, length_m], [0.0, 0.0], step_m)
+
+
+def scan_rate_g_s(veh, v, p_wheel, s=S_FACTOR):
+    """Equivalent fuel rate of the best split by a direct scan of rear powers (100 W steps)."""
+    pt = powertrain_of(veh)
+    voc = float(np.interp(0.5 * (veh.soc_min + veh.soc_max), veh.ocv_soc, veh.ocv_v))
+    lo, hi = _rear_limits_w(pt, v)
+    out = np.zeros(N_FLOW)
+    best = math.inf
+    for pr in [*np.arange(lo, min(hi, p_wheel), 100.0), p_wheel]:
+        if traction_flows(pt, v, p_wheel, float(pr), out):
+            pb = out[1]
+            r = veh.r_discharge_ohm if pb > 0 else veh.r_charge_ohm
+            i = (voc - math.sqrt(voc * voc - 4 * r * pb)) / (2 * r)
+            best = min(best, out[0] + s / veh.fuel_lhv_j_per_g * voc * i)
+    return best
+
+
+def test_flat_cruise_is_the_steady_optimum_from_an_independent_scan(veh):
+    speeds = np.arange(4.0, 25.0, 0.25)
+    per_m = []
+    for v in speeds:
+        p = float(road_load_force_n(veh, np.array([v]), np.array([0.0]), np.array([0.0]))[0]) * v
+        per_m.append(scan_rate_g_s(veh, v, p) / v)
+    per_m = np.array(per_m)
+    v_star = float(speeds[np.argmin(per_m)])
+    res = E.eco_velocity(flat_road(20_000.0), veh, equivalence_factor=S_FACTOR)
+    cruise = res.speed_mps[(res.distance_m > 5_000) & (res.distance_m < 15_000)]
+    assert cruise.max() - cruise.min() < 1e-9  # a steady cruise
+    # the state grid near 10 m/s is 0.48 m/s wide; the scan's 0.25 m/s
+    assert abs(cruise[0] - v_star) <= 0.5
+    # and its cost per metre is within 0.5 % of the scan's optimum
+    v = float(cruise[0])
+    p = float(road_load_force_n(veh, np.array([v]), np.array([0.0]), np.array([0.0]))[0]) * v
+    assert scan_rate_g_s(veh, v, p) / v <= 1.005 * per_m.min()
+
+
+def test_a_loose_budget_changes_nothing_and_a_tight_one_is_met(veh):
+    road = flat_road(5_000.0, stops=[2_500.0])
+    free = E.eco_velocity(road, veh, equivalence_factor=S_FACTOR)
+    assert free.time_price_g_per_s == 0.0
+    loose = E.eco_velocity(road, veh, equivalence_factor=S_FACTOR, time_budget_s=free.trip_time_s + 10)
+    np.testing.assert_array_equal(loose.speed_mps, free.speed_mps)
+    budget = 0.5 * (free.trip_time_s + free.min_time_s)
+    tight = E.eco_velocity(road, veh, equivalence_factor=S_FACTOR, time_budget_s=budget)
+    assert tight.trip_time_s <= budget
+    assert tight.time_price_g_per_s > 0
+    assert tight.co2_model_g > free.co2_model_g  # time costs CO2
+    assert tight.cycle.duration_s <= math.ceil(budget)
+    with pytest.raises(E.TimeBudgetError, match="time_slack"):
+        E.eco_velocity(road, veh, equivalence_factor=S_FACTOR, time_budget_s=0.9 * free.min_time_s)
+
+
+def test_limits_stops_and_comfort_on_the_1hz_cycle(veh):
+    length = 3_000.0
+    fs = np.arange(0.0, length + 1e-9, 2.0)
+    cap = np.where(fs < 1_200.0, 25.0, 12.0)
+    cap[(fs >= 2_000.0) & (fs <= 2_010.0)] = 5.0  # a turn
+    stops = [800.0, 2_600.0]
+    road = E.eco_road_from_constraints(fs, cap, stops, [20.0, 2.0], [0.0, length], [0.0, 0.0])
+    free = E.eco_velocity(road, veh, equivalence_factor=0.5)  # cheap battery: a faster optimum
+    res = E.eco_velocity(road, veh, equivalence_factor=0.5, time_budget_s=0.5 * (free.trip_time_s + free.min_time_s))
+    # node speeds within the cap of every fine point between their neighbours
+    for s0, s1, va, vb in zip(res.distance_m[:-1], res.distance_m[1:], res.speed_mps[:-1], res.speed_mps[1:],
+                              strict=True):
+        inside = (fs >= s0) & (fs <= s1) & ~np.isin(fs, stops)
+        if inside.any():
+            assert max(va, vb) <= cap[inside].min() + 1e-9
+    # 1 Hz: speed at each second's exact position within every cap within 2 m of it
+    cyc = res.cycle
+    for s_k, v_k in zip(res.sample_distance_m, cyc.speed_mps, strict=True):
+        near = (np.abs(fs - s_k) <= 2.0) & ~np.isin(fs, stops)
+        if near.any():
+            assert v_k <= cap[near].min() + 1e-9
+    pos = res.sample_distance_m
+    # a standstill of the right length at each stop
+    for s_stop, dwell in zip(stops, [20.0, 2.0], strict=True):
+        at = np.flatnonzero((np.abs(pos - s_stop) < 3.0) & (cyc.speed_mps == 0.0))
+        assert at.size >= math.floor(dwell)
+    # comfort: acceleration within the typical driver's law, deceleration within 1.5 m/s^2
+    a = np.diff(res.speed_mps ** 2) / (2 * np.diff(res.distance_m))
+    a_max = np.maximum(1.4 - 0.040 * res.speed_mps[1:], 0.25)
+    assert np.all(a <= a_max + 1e-9)
+    assert np.all(a >= -1.5 - 1e-9)
+    acc = np.diff(cyc.speed_mps)
+    assert acc.max() <= 1.4 + 1e-9 and acc.min() >= -1.5 - 1e-9
+    assert res.trip_time_s <= res.time_budget_s
+
+
+def test_hill_slows_before_the_crest_and_rolls_down_the_other_side(veh):
+    length = 6_000.0
+    pd = np.array([0.0, 2_000.0, 2_000.1, 3_000.0, 3_000.1, 4_000.0, 4_000.1, length])
+    pg = np.array([0.0, 0.0, 0.05, 0.05, -0.05, -0.05, 0.0, 0.0])
+    fs = np.arange(0.0, length + 1e-9, 2.0)
+    road = E.eco_road_from_constraints(fs, np.full(fs.size, 25.0), [], [], pd, pg)
+    flat = E.eco_road_from_constraints(fs, np.full(fs.size, 25.0), [], [], [0.0, length], [0.0, 0.0])
+    budget = 1.1 * E.eco_velocity(flat, veh, equivalence_factor=S_FACTOR, time_budget_s=None).min_time_s
+    res = E.eco_velocity(road, veh, equivalence_factor=S_FACTOR, time_budget_s=budget)
+    d, v = res.distance_m, res.speed_mps
+    approach = v[(d > 1_000) & (d < 1_800)].mean()
+    crest = v[np.argmin(np.abs(d - 3_000.0))]
+    bottom = v[(d > 3_500) & (d < 4_200)].max()
+    assert crest < approach - 1.0  # trades speed for height before the crest
+    assert bottom > crest + 2.0  # and takes it back on the descent
+    # the speed falls on the way up: kinetic energy spent on the climb
+    climb = v[(d >= 2_400) & (d <= 3_000)]
+    assert climb[-1] < climb[0]
+
+
+def _admissible(va, vb, ds, a0=1.4, b=0.040, floor=0.25, decel=1.5):
+    acc = (vb * vb - va * va) / (2 * ds)
+    return -decel - 1e-12 <= acc <= max(a0 - b * vb, floor) + 1e-12 and va + vb > 0
+
+
+def test_dp_matches_brute_force_on_a_tiny_road(veh):
+    # 6 nodes (stop at both ends), 12 kinetic-energy states: 12^4 interior sequences
+    length, step, de = 100.0, 20.0, 5.0
+    fs = np.arange(0.0, length + 1e-9, 1.0)
+    cap = np.full(fs.size, 11.0)
+    pd, pg = np.array([0.0, 50.0, 50.1, length]), np.array([0.02, 0.02, -0.03, -0.03])
+    road = E.eco_road_from_constraints(fs, cap, [], [], pd, pg, step)
+    assert road.distance_m.size == 6
+    for mu in (0.0, 1.5):
+        res = E.eco_velocity(road, veh, equivalence_factor=S_FACTOR, kinetic_step_j_per_kg=de,
+                             time_budget_s=None) if mu == 0 else None
+        # stage costs as the DP sees them, read back for the enumeration
+        v_axis, p_axis, rate, pmax = E.cost_surface(veh, S_FACTOR, speed_max_mps=11.0, power_min_w=-60e3)
+        ds = np.diff(road.distance_m)
+        n_max = np.full(6, int(0.5 * 11.0 ** 2 / de + 1e-9))
+        n_max[[0, -1]] = 0
+        k_aero = 0.5 * veh.air_density_kg_m3 * veh.frontal_area_m2 * veh.drag_coefficient
+        cost, lo, cnt = K.transition_costs(ds, road.grade, n_max, road.stop, de, 20, 1.4, 0.040, 0.25, 1.5,
+                                           veh.mass_kg, 9.80665, veh.cr0, veh.crv_s_m, k_aero, rate, pmax,
+                                           float(v_axis[0]), 0.5, float(p_axis[0]), 1000.0, veh.fuel_co2_g_per_g)
+        v_state = np.sqrt(2 * de * np.arange(n_max.max() + 1))
+
+        def stage(i, a, b):
+            if not (lo[i, a] <= b < lo[i, a] + cnt[i, a]):
+                return math.inf
+            return float(cost[i, a, b - lo[i, a]]) + mu * 2 * ds[i] / (v_state[a] + v_state[b])
+
+        best, best_seq = math.inf, None
+        for mid in itertools.product(range(1, n_max[1] + 1), repeat=4):
+            seq = (0, *mid, 0)
+            if not all(_admissible(v_state[a], v_state[b], ds[i]) for i, (a, b) in enumerate(itertools.pairwise(seq))):
+                continue
+            total = sum(stage(i, a, b) for i, (a, b) in enumerate(itertools.pairwise(seq)))
+            if total < best:
+                best, best_seq = total, seq
+        assert best_seq is not None and math.isfinite(best)
+        j0, pol = K.backward(cost, lo, cnt, ds, v_state, mu)
+        states, _, _ = K.forward(cost, lo, pol, ds, v_state)
+        assert j0 == pytest.approx(best, rel=1e-6)
+        dp_total = sum(stage(i, a, b) for i, (a, b) in enumerate(itertools.pairwise(states)))
+        assert dp_total == pytest.approx(best, rel=1e-6)
+        if res is not None:
+            np.testing.assert_allclose(res.speed_mps, v_state[np.asarray(best_seq)])
+
+
+def test_every_admissible_transition_is_offered(veh):
+    """The DP's transition set equals the independent rule (accel law, decel, caps)."""
+    de = 5.0
+    road = flat_road(200.0, cap_mps=20.0)
+    ds = np.diff(road.distance_m)
+    n_max = np.full(road.distance_m.size, int(0.5 * 20.0 ** 2 / de + 1e-9))
+    n_max[road.stop] = 0
+    v_axis, p_axis, rate, pmax = E.cost_surface(veh, S_FACTOR, speed_max_mps=20.0, power_min_w=-60e3)
+    k_aero = 0.5 * veh.air_density_kg_m3 * veh.frontal_area_m2 * veh.drag_coefficient
+    _, lo, cnt = K.transition_costs(ds, road.grade, n_max, road.stop, de, 40, 1.4, 0.040, 0.25, 1.5,
+                                    veh.mass_kg, 9.80665, veh.cr0, veh.crv_s_m, k_aero, rate, pmax,
+                                    float(v_axis[0]), 0.5, float(p_axis[0]), 1000.0, veh.fuel_co2_g_per_g)
+    v_state = np.sqrt(2 * de * np.arange(n_max.max() + 1))
+    for i in range(ds.size):
+        for a in range(n_max[i] + 1):
+            if road.stop[i] and a > 0:
+                continue
+            if not road.stop[i] and a == 0:
+                continue
+            want = [b for b in range(n_max[i + 1] + 1)
+                    if (b == 0) == bool(road.stop[i + 1]) and _admissible(v_state[a], v_state[b], ds[i])]
+            got = list(range(lo[i, a], lo[i, a] + cnt[i, a]))
+            assert got == want, (i, a)
+
+
+def test_bad_options_say_what_to_change(veh):
+    road = flat_road(1_000.0)
+    with pytest.raises(E.EcoVelocityError, match="kinetic_step_j_per_kg"):
+        E.eco_velocity(road, veh, equivalence_factor=S_FACTOR, kinetic_step_j_per_kg=200.0)
+    with pytest.raises(E.EcoVelocityError, match="equivalence_factor"):
+        E.eco_velocity(road, veh, equivalence_factor=-1.0)
