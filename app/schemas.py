@@ -71,6 +71,13 @@ class StrategyOptions(Strict):
         return self
 
 
+class EcoVelocityRequest(Strict):
+    """Plan an eco-driving velocity too (DP over distance, simcore.eco_velocity)."""
+
+    time_slack: float = Field(0.0, ge=0, le=1, allow_inf_nan=False,
+                              description="arrive no later than the predicted drive x (1 + time_slack) [-]")
+
+
 class PlanRequest(StrategyOptions):
     """A trip: origin, destination and the plan options."""
 
@@ -91,10 +98,15 @@ class PlanRequest(StrategyOptions):
     driver: Literal["calm", "typical", "brisk"] = Field("typical", description="driver preset of the velocity model")
     compare_routes: bool = Field(False, description="also compare the CO2 of the distance, time and co2 routes")
     full_velocity: bool = Field(False, description="return the whole 1 Hz velocity (else down-sampled to 1500 points)")
+    eco_velocity: EcoVelocityRequest | None = Field(
+        None, description="also plan the CO2-optimal velocity within a time budget and run every strategy on it "
+        '(e.g. {"time_slack": 0.05}); the plan gains an "eco" section')
 
     def options_dict(self) -> dict[str, Any]:
-        d = self.model_dump(exclude={"origin", "destination"})
+        d = self.model_dump(exclude={"origin", "destination", "eco_velocity"})
         d["via"] = [p.pair() for p in self.via]
+        if self.eco_velocity is not None:
+            d["eco_time_slack"] = self.eco_velocity.time_slack
         return d
 
 

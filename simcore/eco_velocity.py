@@ -145,6 +145,58 @@ class EcoRoad:
     def dwell_total_s(self) -> float:
         return float(np.sum(self.dwell_s))
 
+    def round_trip(self) -> EcoRoad:
+        """Out and back on the same road (as :meth:`simcore.cycles.DriveCycle.round_trip`): the
+        return leg mirrors the nodes, caps, stops and dwells, with the grade's sign flipped;
+        the turnaround is a stop (no dwell)."""
+        length = self.length_m
+        d = self.distance_m
+        pd = self.profile_distance_m
+        return EcoRoad(
+            distance_m=np.concatenate((d, 2 * length - d[-2::-1])),
+            speed_cap_mps=np.concatenate((self.speed_cap_mps, self.speed_cap_mps[::-1])),
+            grade=np.concatenate((self.grade, -self.grade[::-1])),
+            stop=np.concatenate((self.stop, self.stop[-2::-1])),
+            dwell_s=np.concatenate((self.dwell_s, self.dwell_s[-2::-1])),
+            profile_distance_m=np.concatenate((pd, 2 * length - pd[-2::-1])),
+            profile_grade=np.concatenate((self.profile_grade, -self.profile_grade[-2::-1])))
+
+    def repeat(self, n: int) -> EcoRoad:
+        """The road driven ``n`` times in a row (each end a stop without dwell)."""
+        if n < 1:
+            raise EcoVelocityError(f"repeat needs n >= 1, got {n}")
+        length = self.length_m
+        d, pd = self.distance_m, self.profile_distance_m
+        return EcoRoad(
+            distance_m=np.concatenate([d] + [k * length + d[1:] for k in range(1, n)]),
+            speed_cap_mps=np.tile(self.speed_cap_mps, n), grade=np.tile(self.grade, n),
+            stop=np.concatenate([self.stop] + [self.stop[1:]] * (n - 1)),
+            dwell_s=np.concatenate([self.dwell_s] + [self.dwell_s[1:]] * (n - 1)),
+            profile_distance_m=np.concatenate([pd] + [k * length + pd[1:] for k in range(1, n)]),
+            profile_grade=np.concatenate([self.profile_grade] + [self.profile_grade[1:]] * (n - 1)))
+
+    def tail(self, from_m: float, speed_mps: float = 0.0) -> tuple[EcoRoad, float]:
+        """The road from ``from_m`` on, re-based to 0 (for re-planning), and the exact cut.
+
+        The cut moves to the nearest node (so segment caps and stops stay as they were);
+        ``speed_mps`` is not used here but documents that a re-plan starts moving: the first
+        node of the tail is not a stop unless it was one.
+        """
+        d = self.distance_m
+        k = int(np.clip(np.argmin(np.abs(d - from_m)), 0, d.size - 2))
+        cut = float(d[k])
+        pmask = self.profile_distance_m >= cut
+        pd = np.concatenate(([cut], self.profile_distance_m[pmask])) - cut
+        pg = np.concatenate(([np.interp(cut, self.profile_distance_m, self.profile_grade)],
+                             self.profile_grade[pmask]))
+        keep = np.concatenate(([True], np.diff(pd) > 0))
+        stop = self.stop[k:].copy()
+        dwell = self.dwell_s[k:].copy()
+        dwell[0] = 0.0
+        return EcoRoad(distance_m=d[k:] - cut, speed_cap_mps=self.speed_cap_mps[k:].copy(),
+                       grade=self.grade[k:].copy(), stop=stop, dwell_s=dwell,
+                       profile_distance_m=pd[keep], profile_grade=pg[keep]), cut
+
 
 @dataclass(frozen=True)
 class EcoVelocity:

@@ -54,6 +54,10 @@ def register(subparsers: Any) -> None:
     p.add_argument("--compare-routes", action="store_true",
                    help="also show the CO2 of the distance, time and co2 routes side by side")
     p.add_argument("--full-velocity", action="store_true", help="include the full 1 Hz velocity in --json")
+    p.add_argument("--eco", action="store_true",
+                   help="also plan the CO2-optimal (eco-driving) velocity and run every strategy on it")
+    p.add_argument("--time-slack", type=float, default=None, metavar="FRACTION",
+                   help="with --eco: arrive no later than the predicted drive x (1 + FRACTION); default 0")
     p.add_argument("--json", action="store_true", help="print the whole Plan as JSON")
     p.set_defaults(func=run)
 
@@ -81,7 +85,10 @@ def run(args: argparse.Namespace) -> int:
         vehicle=args.vehicle, grid_co2_g_per_kwh=args.grid_co2_g_per_kwh, round_trips=round_trips,
         use_grade=not args.no_grade, driver=args.driver, compare_routes=args.compare_routes,
         full_velocity=args.full_velocity,
+        eco_time_slack=(0.0 if args.time_slack is None else args.time_slack) if args.eco else None,
     )
+    if args.time_slack is not None and not args.eco:
+        raise PlanOptionError("--time-slack needs --eco")
     tty = sys.stderr.isatty()
 
     def progress(stage: str, frac: float) -> None:
@@ -117,6 +124,8 @@ def format_plan(p: dict[str, Any]) -> str:
         lines.append(f"{name:<15}{s['co2_g_per_mi']:>10.1f}{s['co2_g'] / 1000:>9.2f}{s['fuel_gal']:>10.3f}"
                      f"{s['grid_energy_kwh']:>10.2f}{s['soc_final']:>9.3f}{s['soc_ref_mse']:>10.2e}"
                      f"{p['timings_s']['strategy:' + name]:>8.2f}")
+    if p.get("eco"):
+        lines += ["", *format_eco(p)]
     if p.get("route_comparison"):
         lines += ["", f"{'route by':<10}{'length km':>10}{'time min':>10}{'CO2 g/mi':>10}  (strategy {p['route_comparison'][0]['strategy']})"]
         for row in p["route_comparison"]:
@@ -124,3 +133,22 @@ def format_plan(p: dict[str, Any]) -> str:
                          f"{row['co2_g'] / (row['length_m'] * (2 * (trip['round_trips'] or 0.5)) / M_PER_MI):>10.1f}")
     lines += ["", p["attribution"]]
     return "\n".join(lines)
+
+
+def format_eco(p: dict[str, Any]) -> list[str]:
+    """The eco-driving lines of the plan's text output."""
+    eco = p["eco"]
+    lines = [
+        f"eco         velocity planned within {eco['time_budget_s'] / 60:.1f} min (predicted "
+        f"{eco['predicted_time_s'] / 60:.1f} min x (1 + {eco['time_slack']:g})): arrives in "
+        f"{eco['eco_time_s'] / 60:.1f} min; equivalence factor {eco['equivalence_factor']:.3f} "
+        f"({eco['equivalence_factor_source'].split(':')[0]})",
+        f"{'strategy':<15}{'CO2 g/mi':>10}{'predicted':>11}{'saved g':>9}{'saved %':>9}{'SOC end':>9}",
+    ]
+    for name, s in eco["strategies"].items():
+        sv = eco["co2_saved"].get(name, {})
+        pred = p["strategies"].get(name, {}).get("co2_g_per_mi")
+        lines.append(f"{name:<15}{s['co2_g_per_mi']:>10.1f}{(pred or float('nan')):>11.1f}"
+                     f"{sv.get('co2_g', float('nan')):>9.0f}{sv.get('percent', float('nan')):>9.1f}"
+                     f"{s['soc_final']:>9.3f}")
+    return lines

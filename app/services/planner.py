@@ -70,6 +70,8 @@ class PlanOptions:
     driver: str = "typical"
     compare_routes: bool = False
     full_velocity: bool = False
+    eco_time_slack: float | None = None  # None: no eco velocity; else plan it with this time slack
+
 
     def validate(self) -> None:
         from simcore.strategies import list_strategies
@@ -93,6 +95,9 @@ class PlanOptions:
             raise PlanOptionError(f"preview_noise_std_mps must be >= 0; got {self.preview_noise_std_mps}")
         if self.driver not in DRIVER_PRESETS:
             raise PlanOptionError(f"driver must be one of {', '.join(DRIVER_PRESETS)}; got {self.driver!r}")
+        if self.eco_time_slack is not None and not 0 <= self.eco_time_slack <= 1:
+            raise PlanOptionError(f"eco time_slack must lie in [0, 1] (0: no later than the predicted drive); "
+                                  f"got {self.eco_time_slack}")
         soc_init = 0.95 if self.soc_init is None else self.soc_init
         soc_min = 0.25 if self.soc_min is None else self.soc_min
         if not 0 <= soc_min < soc_init <= 1:
@@ -245,7 +250,7 @@ def plan(
     opts = options or PlanOptions()
     opts.validate()
     report = progress or (lambda stage, frac: None)
-    n_stages = 3 + len(opts.strategies)
+    n_stages = 3 + len(opts.strategies) + (opts.eco_time_slack is not None)
     timings: dict[str, float] = {}
     t_all = time.perf_counter()
 
@@ -288,6 +293,19 @@ def plan(
                               "soc_ref": _f(res.soc_ref[idx])}
         results[name] = entry
 
+    eco = None
+    if opts.eco_time_slack is not None:
+        from app.services.eco import eco_section
+
+        report("eco velocity", (3 + len(opts.strategies)) / n_stages)
+        t = time.perf_counter()
+        eco = eco_section(
+            prof, cycle=cycle, problem=problem, vehicle=vehicle, time_slack=opts.eco_time_slack,
+            driver=opts.driver, seed=opts.seed, round_trips=opts.round_trips, strategies=opts.strategies,
+            run_strategy=lambda name, pr: get_strategy(name, **_strategy_kwargs(name, opts)).solve(pr),
+            predicted=results, problem_kw=problem_kw)
+        timings["eco"] = time.perf_counter() - t
+
     comparison = None
     if opts.compare_routes:
         t = time.perf_counter()
@@ -326,6 +344,7 @@ def plan(
         "trip": {"distance_m": problem.trip_distance_m, "distance_mi": dist_mi,
                  "duration_s": float(cycle.duration_s), "round_trips": opts.round_trips},
         "strategies": results,
+        "eco": eco,
         "route_comparison": comparison,
         "timings_s": timings,
         "attribution": region.attribution,

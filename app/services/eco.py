@@ -1,0 +1,137 @@
+"""Eco-driving in a plan: the trip's eco velocity, every strategy on it, the CO2 it saves.
+
+The eco velocity (:mod:`simcore.eco_velocity`) is planned on the same road profile as the
+predicted velocity, with the same stops, the trip-time budget ``predicted time x (1 +
+time_slack)``, and the equivalence factor of the trip's charge-depletion plan
+(:func:`simcore.replan.charge_depletion_factor` on the predicted velocity), so that the
+velocity and the power split price battery energy alike. The requested strategies then run
+on the eco cycle at 1 Hz exactly as on the predicted one.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+#: Default and largest time slack [-] (1.0: up to twice the predicted drive time).
+DEFAULT_TIME_SLACK = 0.0
+MAX_TIME_SLACK = 1.0
+CHART_POINTS = 1500
+
+
+def trip_eco_road(prof: dict[str, Any], driver: str, seed: int | None, round_trips: int | None):
+    """The eco DP's road for the whole trip (one way, or out and back ``round_trips`` times)."""
+    from simcore.eco_velocity import eco_road
+
+    road = eco_road(prof["distance_m"], prof["speed_limit_mps"], stop_distance_m=prof["stop_distance_m"],
+                    stop_kind=prof["stop_kind"], curvature_1_m=prof["curvature_1_m"], grade=prof["grade"],
+                    turn_angle_deg=prof["turn_angle_deg"], driver=driver, seed=seed)
+    if round_trips:
+        road = road.round_trip().repeat(round_trips)
+    return road
+
+
+def trip_speed_limit(prof: dict[str, Any], round_trips: int | None) -> tuple[np.ndarray, np.ndarray]:
+    """Posted limit against trip distance (mirrored and repeated for round trips)."""
+    d = np.asarray(prof["distance_m"], dtype=float)
+    lim = np.asarray(prof["speed_limit_mps"], dtype=float)
+    if round_trips:
+        length = d[-1]
+        d = np.concatenate((d, 2 * length - d[-2::-1]))
+        lim = np.concatenate((lim, lim[-2::-1]))
+        d = np.concatenate([d] + [k * 2 * length + d[1:] for k in range(1, round_trips)])
+        lim = np.concatenate([lim] + [lim[1:]] * (round_trips - 1))
+    return d, lim
+
+
+def _idx(n: int, max_points: int) -> np.ndarray:
+    if n <= max_points:
+        return np.arange(n)
+    return np.unique(np.linspace(0, n - 1, max_points).round().astype(int))
+
+
+def _f(x: Any, digits: int = 3) -> list[float]:
+    return [round(float(v), digits) for v in np.asarray(x)]
+
+
+def eco_section(prof: dict[str, Any], *, cycle, problem, vehicle, time_slack: float, driver: str,
+                seed: int | None, round_trips: int | None, strategies: list[str],
+                run_strategy: Callable[[str, Any], Any], predicted: dict[str, Any],
+                problem_kw: dict[str, Any]) -> dict[str, Any]:
+    """The ``"eco"`` part of a plan (module docstring); ``run_strategy(name, problem)`` runs one
+    strategy as the plan does, ``predicted`` holds each strategy's summary on the predicted
+    velocity."""
+    from simcore.eco_velocity import eco_velocity
+    from simcore.replan import charge_depletion_factor
+    from simcore.simulate import TripProblem
+
+    timings: dict[str, float] = {}
+    t = time.perf_counter()
+    cd = charge_depletion_factor(problem)
+    timings["equivalence_factor"] = time.perf_counter() - t
+    t = time.perf_counter()
+    road = trip_eco_road(prof, driver, seed, round_trips)
+    budget = float(cycle.duration_s) * (1.0 + time_slack)
+    eco = eco_velocity(road, vehicle, equivalence_factor=cd.equivalence_factor, time_budget_s=budget,
+                       driver=driver, soc_min=problem.soc_min, soc_max=problem.soc_max,
+                       name=f"{cycle.name} eco")
+    timings["eco_velocity"] = time.perf_counter() - t
+    eco_problem = TripProblem.create(eco.cycle, vehicle, soc_init=problem.soc_init, soc_min=problem.soc_min,
+                                     soc_max=problem.soc_max, grid_co2_g_per_kwh=problem.grid_co2_g_per_kwh,
+                                     **problem_kw)
+    results: dict[str, Any] = {}
+    saved: dict[str, Any] = {}
+    for name in strategies:
+        t = time.perf_counter()
+        res = run_strategy(name, eco_problem)
+        timings[f"strategy:{name}"] = time.perf_counter() - t
+        idx = _idx(res.soc.shape[0], 600)
+        entry = res.summary()
+        entry["soc_trace"] = {"distance_m": _f(res.distance_m[idx], 1), "soc": _f(res.soc[idx], 6),
+                              "soc_ref": _f(res.soc_ref[idx], 6)}
+        results[name] = entry
+        pred = predicted.get(name) or {}
+        if pred.get("co2_g") is not None:
+            d_g = pred["co2_g"] - res.co2.co2_g
+            saved[name] = {"co2_g": d_g, "percent": 100.0 * d_g / pred["co2_g"] if pred["co2_g"] else None,
+                           "co2_g_per_mi": (pred.get("co2_g_per_mi") or 0.0) - res.co2.co2_g_per_mi}
+    # chart: predicted and eco speed against distance, the limits and the stops
+    vi = _idx(cycle.time_s.shape[0], CHART_POINTS)
+    ei = _idx(eco.cycle.time_s.shape[0], CHART_POINTS)
+    ld, lim = trip_speed_limit(prof, round_trips)
+    li = _idx(ld.size, CHART_POINTS)
+    ci = _idx(road.speed_cap_mps.size, CHART_POINTS)
+    stops = road.distance_m[road.stop][1:-1]
+    chart = {
+        "predicted": {"distance_m": _f(cycle.distance_m[vi], 1), "speed_mps": _f(cycle.speed_mps[vi])},
+        "eco": {"distance_m": _f(eco.sample_distance_m[ei], 1), "speed_mps": _f(eco.cycle.speed_mps[ei])},
+        "speed_limit": {"distance_m": _f(ld[li], 1), "speed_mps": _f(lim[li], 2)},
+        "speed_cap": {"distance_m": _f(road.distance_m[:-1][ci], 1), "speed_mps": _f(road.speed_cap_mps[ci], 2)},
+        "stop_distance_m": _f(stops, 1),
+    }
+    return {
+        "time_slack": time_slack,
+        "time_budget_s": budget,
+        "predicted_time_s": float(cycle.duration_s),
+        "eco_time_s": float(eco.cycle.duration_s),
+        "trip_time_s": eco.trip_time_s,
+        "min_time_s": eco.min_time_s,
+        "time_price_g_per_s": eco.time_price_g_per_s,
+        "equivalence_factor": cd.equivalence_factor,
+        "equivalence_factor_source": ("CO2 parity: the trip lies within the all-electric range, the floor does "
+                                      "not bind" if cd.within_all_electric_range else
+                                      "charge-depletion plan: the constant factor whose ECMS run ends at the floor"),
+        "within_all_electric_range": cd.within_all_electric_range,
+        "mandatory_stops": int(stops.size),
+        "velocity": {"time_s": _f(eco.cycle.time_s[ei], 1), "distance_m": _f(eco.sample_distance_m[ei], 1),
+                     "speed_mps": _f(eco.cycle.speed_mps[ei]), "duration_s": float(eco.cycle.duration_s),
+                     "distance_m_total": float(eco.cycle.total_distance_m)},
+        "strategies": results,
+        "co2_saved": saved,
+        "chart": chart,
+        "dp": eco.summary(),
+        "timings_s": timings,
+    }

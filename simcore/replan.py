@@ -1,0 +1,144 @@
+"""Re-planning on the way: the SOC reference from where the vehicle is (thesis eq. 4.6) and the
+equivalence factor of the charge-depletion plan for the rest of the trip.
+
+Notes
+-----
+**SOC reference.** Eq. 4.6 makes the reference linear in distance from the initial SOC to the
+floor at the destination. Re-anchored at the vehicle's distance :math:`d_0` and SOC
+:math:`SOC_0`, the reference for the rest of a trip of length :math:`D` is
+
+.. math:: SOC_{ref}(d) = SOC_0 - \\frac{d - d_0}{D - d_0}\\,(SOC_0 - SOC_{min}),
+          \\qquad d_0 \\le d \\le D
+
+so a vehicle that used more energy than planned gets a shallower reference (it spends less per
+metre from now on), one that used less a steeper one.
+
+**Equivalence factor.** By Pontryagin's minimum principle the co-state of the SOC is nearly
+constant when the OCV and resistance vary little with SOC (LFP: about 3 % over the window),
+so the charge-depletion optimum is an ECMS with one constant factor :math:`s^*`, the one whose
+run ends at the floor (Serrao, Onori, Rizzoni 2011). :func:`charge_depletion_factor` finds it by
+bisection on the constant-factor ECMS (no penalty weight) over the rest of the trip: the final
+SOC falls monotonically as :math:`s` falls (cheaper battery energy, more of it used). If even
+:math:`s = 0` (battery energy free) cannot reach the floor, the trip lies within the
+all-electric range, the floor does not bind, and the factor is the free-end one: CO2 parity
+(:func:`simcore.strategies._kernels.co2_parity_equivalence_factor`), the price the CO2
+definition puts on battery energy.
+
+References
+----------
+.. [1] Thesis eq. 4.6 (SOC reference), eq. 4.7 (A-ECMS) and section 4.3.
+.. [2] L. Serrao, S. Onori, G. Rizzoni, "A comparative analysis of energy management strategies
+   for hybrid electric vehicles," Journal of Dynamic Systems, Measurement, and Control 133(3),
+   031012, 2011 (ECMS as the PMP solution with constant co-state).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+__all__ = ["ChargeDepletionFactor", "charge_depletion_factor", "soc_reference"]
+
+#: The bisection ends when the factor's bracket is this narrow [-].
+FACTOR_TOLERANCE = 1e-3
+#: A final SOC this close above the floor counts as reaching it (the strategies keep a 0.002
+#: reserve, and the last standstill drains a little more) [-].
+FLOOR_MARGIN = 0.01
+
+
+def soc_reference(distance_m: Any, *, distance_now_m: float, soc_now: float, trip_distance_m: float,
+                  soc_final: float) -> np.ndarray:
+    """SOC reference from the vehicle's position to the destination (module Notes) [-].
+
+    Parameters
+    ----------
+    distance_m : array_like [m]
+        Distances along the trip at which to evaluate the reference.
+    distance_now_m : float [m]
+        Where the vehicle is.
+    soc_now : float [-]
+        Its SOC there.
+    trip_distance_m : float [m]
+        Length of the whole trip.
+    soc_final : float [-]
+        The SOC to reach at the destination (the floor).
+
+    Returns
+    -------
+    numpy.ndarray
+        The reference; ``soc_now`` before ``distance_now_m``, ``soc_final`` at and after the end.
+    """
+    d = np.asarray(distance_m, dtype=float)
+    rest = float(trip_distance_m) - float(distance_now_m)
+    if rest <= 0:
+        return np.full_like(d, float(soc_final))
+    frac = np.clip((d - distance_now_m) / rest, 0.0, 1.0)
+    return soc_now - frac * (soc_now - soc_final)
+
+
+@dataclass(frozen=True)
+class ChargeDepletionFactor:
+    """The constant equivalence factor of a charge-depletion plan.
+
+    ``equivalence_factor`` [-]; ``soc_final`` the constant-factor ECMS's final SOC with it;
+    ``within_all_electric_range`` True when even free battery energy cannot reach the floor
+    (then the factor is CO2 parity); ``runs`` the ECMS runs the bisection took.
+    """
+
+    equivalence_factor: float
+    soc_final: float
+    within_all_electric_range: bool
+    runs: int
+
+    def summary(self) -> dict[str, Any]:
+        return {"equivalence_factor": self.equivalence_factor, "soc_final": self.soc_final,
+                "within_all_electric_range": self.within_all_electric_range, "runs": self.runs}
+
+
+def charge_depletion_factor(problem, *, s_max: float = 20.0, tolerance: float = FACTOR_TOLERANCE,
+                            control_step_w: float | None = None) -> ChargeDepletionFactor:
+    """The constant factor whose ECMS run ends at the floor (module Notes).
+
+    Parameters
+    ----------
+    problem : simcore.simulate.TripProblem
+        The rest of the trip: its cycle, ``soc_init`` (the SOC now) and ``soc_min`` (the floor).
+    s_max : float [-]
+        Upper end of the search; a trip that cannot be driven down to the floor even at this
+        factor gets ``s_max``.
+    tolerance : float [-]
+        Width of the final bracket.
+    control_step_w : float [W], optional
+        Candidate resolution (default the problem's).
+    """
+    from simcore.strategies import get_strategy
+    from simcore.strategies._kernels import co2_parity_equivalence_factor
+
+    target = problem.soc_min + FLOOR_MARGIN
+    runs = 0
+
+    def final_soc(s: float) -> float:
+        nonlocal runs
+        runs += 1
+        strat = get_strategy("ecms", equivalence_factor=s, penalty=False, control_step_w=control_step_w)
+        return strat.solve(problem).soc_final
+
+    lo_soc = final_soc(0.0)
+    if lo_soc > target:
+        s = co2_parity_equivalence_factor(problem)
+        return ChargeDepletionFactor(float(s), float(final_soc(s)), True, runs)
+    hi_soc = final_soc(s_max)
+    if hi_soc <= target:
+        return ChargeDepletionFactor(float(s_max), float(hi_soc), False, runs)
+    lo, hi = 0.0, float(s_max)  # soc_final(lo) <= target < soc_final(hi)
+    soc_lo = lo_soc
+    while hi - lo > tolerance:
+        mid = 0.5 * (lo + hi)
+        soc_mid = final_soc(mid)
+        if soc_mid <= target:
+            lo, soc_lo = mid, soc_mid
+        else:
+            hi = mid
+    return ChargeDepletionFactor(float(lo), float(soc_lo), False, runs)
