@@ -20,7 +20,6 @@ from simcore.powertrain import (
     step_setup,
 )
 
-
 HULL_MAX = 24  # most power-split options kept per (speed, power) cell
 
 
@@ -152,7 +151,7 @@ def _lookup(rate, pmax, v0, dv, p0, dp, v, p):
 
 
 @njit(cache=True)
-def transition_costs(ds, grade, n_state_max, zero, de, t_max, a0, slope, a_floor, decel,
+def transition_costs(ds, grade, n_state_max, zero, inner_ptr, inner_frac, inner_cap_e, de, t_max, a0, slope, a_floor, decel,
                      mass, g, cr0, crv, k_aero, rate, pmax, v0, dv, p0, dp, co2_per_g):
     """CO2 [g] of every admissible transition of every segment, and its first target state.
 
@@ -160,7 +159,9 @@ def transition_costs(ds, grade, n_state_max, zero, de, t_max, a0, slope, a_floor
     state ``a`` (specific kinetic energy ``a * de``) to state ``b = lo[i, a] + t``,
     ``t < cnt[i, a]``: constant acceleration ``(e_b - e_a) / ds`` within
     ``[-decel, a_max(v_b)]``, ``b <= n_state_max[i + 1]``, ``b = 0`` exactly at zero nodes and
-    ``b >= 1`` elsewhere. ``cost[i, a, t]`` is the stage CO2 at the segment's time-mean speed
+    ``b >= 1`` elsewhere, and every limit inside the segment,
+    ``(1 - f) e_a + f e_b <= e_cap`` for the fractions ``inner_frac[inner_ptr[i]:inner_ptr[i+1]]``
+    (``e = v^2/2`` is linear in distance at constant acceleration). ``cost[i, a, t]`` is the stage CO2 at the segment's time-mean speed
     and wheel power (inf where the powertrain cannot give it).
     """
     n_seg = ds.shape[0]
@@ -197,7 +198,18 @@ def transition_costs(ds, grade, n_state_max, zero, de, t_max, a0, slope, a_floor
                     b_lo = 1
                 if b_hi > n_state_max[i + 1]:
                     b_hi = n_state_max[i + 1]
-            if b_hi < b_lo:
+            ok = True
+            for q in range(inner_ptr[i], inner_ptr[i + 1]):
+                f = inner_frac[q]
+                room = inner_cap_e[q] - (1.0 - f) * e_a
+                if room < -1e-9:
+                    ok = False
+                    break
+                if f > 1e-12:
+                    b_in = int(math.floor(room / f / de + 1e-9))
+                    if b_in < b_hi:
+                        b_hi = b_in
+            if not ok or b_hi < b_lo:
                 continue
             if b_hi - b_lo + 1 > t_max:
                 b_hi = b_lo + t_max - 1

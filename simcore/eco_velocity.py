@@ -98,8 +98,8 @@ __all__ = [
 
 #: Default distance step of the DP grid [m] (resolution study in docs/benchmarks.md).
 DISTANCE_STEP_M = 20.0
-#: Default step of the specific kinetic energy v^2/2 [J/kg]: 0.25 m/s^2 per 20 m step.
-KINETIC_STEP_J_PER_KG = 5.0
+#: Default step of the specific kinetic energy v^2/2 [J/kg]: 0.125 m/s^2 per 20 m step.
+KINETIC_STEP_J_PER_KG = 2.5
 #: Steps of the cost surface H(v, P).
 SURFACE_SPEED_STEP_MPS = 0.5
 SURFACE_POWER_STEP_W = 1000.0
@@ -122,7 +122,13 @@ class EcoRoad:
     Attributes
     ----------
     distance_m : (N,) [m] node positions, strictly increasing, from 0.
-    speed_cap_mps : (N-1,) [m/s] the lowest limit anywhere on each segment (> 0).
+    speed_cap_mps : (N-1,) [m/s] the lowest limit anywhere on each segment, its ends included.
+    node_cap_mps : (N,) [m/s] the limit at each node (inf at stops, where speed is 0).
+    inner_segment, inner_fraction, inner_cap_mps : (K,) the limits inside the segments: at
+        fraction ``inner_fraction`` of segment ``inner_segment`` (sorted) the speed may not
+        exceed ``inner_cap_mps``. With constant acceleration :math:`v^2` is linear in distance,
+        so each is the exact linear constraint
+        :math:`(1-f)\\,v_i^2 + f\\,v_{i+1}^2 \\le v_{cap}^2` on the two node speeds.
     grade : (N-1,) [-] mean grade of each segment.
     stop : (N,) bool, speed 0 at this node (the ends and every mandatory stop).
     dwell_s : (N,) [s] standing time at each node (0 where not a stop).
@@ -131,6 +137,10 @@ class EcoRoad:
 
     distance_m: np.ndarray
     speed_cap_mps: np.ndarray
+    node_cap_mps: np.ndarray
+    inner_segment: np.ndarray
+    inner_fraction: np.ndarray
+    inner_cap_mps: np.ndarray
     grade: np.ndarray
     stop: np.ndarray
     dwell_s: np.ndarray
@@ -152,9 +162,14 @@ class EcoRoad:
         length = self.length_m
         d = self.distance_m
         pd = self.profile_distance_m
+        n_seg = d.size - 1
         return EcoRoad(
             distance_m=np.concatenate((d, 2 * length - d[-2::-1])),
             speed_cap_mps=np.concatenate((self.speed_cap_mps, self.speed_cap_mps[::-1])),
+            node_cap_mps=np.concatenate((self.node_cap_mps, self.node_cap_mps[-2::-1])),
+            inner_segment=np.concatenate((self.inner_segment, 2 * n_seg - 1 - self.inner_segment[::-1])),
+            inner_fraction=np.concatenate((self.inner_fraction, 1.0 - self.inner_fraction[::-1])),
+            inner_cap_mps=np.concatenate((self.inner_cap_mps, self.inner_cap_mps[::-1])),
             grade=np.concatenate((self.grade, -self.grade[::-1])),
             stop=np.concatenate((self.stop, self.stop[-2::-1])),
             dwell_s=np.concatenate((self.dwell_s, self.dwell_s[-2::-1])),
@@ -167,9 +182,14 @@ class EcoRoad:
             raise EcoVelocityError(f"repeat needs n >= 1, got {n}")
         length = self.length_m
         d, pd = self.distance_m, self.profile_distance_m
+        n_seg = d.size - 1
         return EcoRoad(
             distance_m=np.concatenate([d] + [k * length + d[1:] for k in range(1, n)]),
-            speed_cap_mps=np.tile(self.speed_cap_mps, n), grade=np.tile(self.grade, n),
+            speed_cap_mps=np.tile(self.speed_cap_mps, n),
+            node_cap_mps=np.concatenate([self.node_cap_mps] + [self.node_cap_mps[1:]] * (n - 1)),
+            inner_segment=np.concatenate([self.inner_segment + k * n_seg for k in range(n)]),
+            inner_fraction=np.tile(self.inner_fraction, n), inner_cap_mps=np.tile(self.inner_cap_mps, n),
+            grade=np.tile(self.grade, n),
             stop=np.concatenate([self.stop] + [self.stop[1:]] * (n - 1)),
             dwell_s=np.concatenate([self.dwell_s] + [self.dwell_s[1:]] * (n - 1)),
             profile_distance_m=np.concatenate([pd] + [k * length + pd[1:] for k in range(1, n)]),
@@ -193,7 +213,10 @@ class EcoRoad:
         stop = self.stop[k:].copy()
         dwell = self.dwell_s[k:].copy()
         dwell[0] = 0.0
+        sel = self.inner_segment >= k
         return EcoRoad(distance_m=d[k:] - cut, speed_cap_mps=self.speed_cap_mps[k:].copy(),
+                       node_cap_mps=self.node_cap_mps[k:].copy(), inner_segment=self.inner_segment[sel] - k,
+                       inner_fraction=self.inner_fraction[sel], inner_cap_mps=self.inner_cap_mps[sel],
                        grade=self.grade[k:].copy(), stop=stop, dwell_s=dwell,
                        profile_distance_m=pd[keep], profile_grade=pg[keep]), cut
 
@@ -218,6 +241,7 @@ class EcoVelocity:
     trip_time_s: float
     time_budget_s: float | None
     min_time_s: float
+    time_budget_met: bool
     time_price_g_per_s: float
     equivalence_factor: float
     co2_model_g: float
@@ -227,7 +251,7 @@ class EcoVelocity:
 
     def summary(self) -> dict[str, Any]:
         return {"trip_time_s": self.trip_time_s, "time_budget_s": self.time_budget_s,
-                "min_time_s": self.min_time_s, "time_price_g_per_s": self.time_price_g_per_s,
+                "min_time_s": self.min_time_s, "time_budget_met": self.time_budget_met, "time_price_g_per_s": self.time_price_g_per_s,
                 "equivalence_factor": self.equivalence_factor, "co2_model_g": self.co2_model_g,
                 "solves": self.solves, "compute_time_s": self.compute_time_s, **self.options}
 
@@ -254,9 +278,10 @@ def eco_road_from_constraints(fine_distance_m: Any, fine_cap_mps: Any, stop_dist
 
     Notes
     -----
-    A segment's cap is the lowest fine cap on it, its two fine neighbours outside included:
-    conservative by at most one fine spacing on each side, and since speed is monotone on a
-    constant-acceleration segment, capping both ends caps the whole segment.
+    Nodes are fine points (uniform nodes snap to the nearest), so each node keeps its own cap
+    and every fine point inside a segment becomes one exact linear constraint on the squared
+    node speeds (see :class:`EcoRoad`): the DP's constant-acceleration motion respects every
+    fine cap, with no cap smeared over a segment.
     """
     fs = np.asarray(fine_distance_m, dtype=float)
     fc = np.asarray(fine_cap_mps, dtype=float)
@@ -272,6 +297,7 @@ def eco_road_from_constraints(fine_distance_m: Any, fine_cap_mps: Any, stop_dist
     if zs.size != zd.size:
         raise EcoVelocityError("stop_distance_m and stop_dwell_s must have the same length")
     zs = np.clip(zs, s0, s1)
+    all_stops = zs.copy()
     order = np.argsort(zs, kind="stable")
     zs, zd = zs[order], zd[order]
     # merge stops closer than a quarter step (the DP cannot stop, launch and stop again there)
@@ -285,34 +311,55 @@ def eco_road_from_constraints(fine_distance_m: Any, fine_cap_mps: Any, stop_dist
         zs = np.array([s0, s1])
         merged_d = np.array([merged_d[0], 0.0])
     zd = merged_d
+    # stops must be fine points: insert any that are not (cap: the lower neighbour's)
+    fcap = fc.copy()
+    missing = zs[~np.isin(zs, fs)]
+    if missing.size:
+        k = np.searchsorted(fs, missing)
+        neigh = np.minimum(fcap[np.clip(k - 1, 0, fs.size - 1)], fcap[np.clip(k, 0, fs.size - 1)])
+        fs = np.insert(fs, k, missing)
+        fcap = np.insert(fcap, k, neigh)
+    at_stop = np.isin(fs, all_stops)  # merged stops included: no cap of their own
+    fcap[at_stop] = np.inf
     n_uni = max(int(math.ceil((s1 - s0) / distance_step_m)), 1)
     uni = np.linspace(s0, s1, n_uni + 1)[1:-1]
+    if uni.size:  # snapped to fine points, so that every node has its own cap
+        j = np.clip(np.searchsorted(fs, uni), 1, fs.size - 1)
+        uni = np.where(uni - fs[j - 1] <= fs[j] - uni, fs[j - 1], fs[j])
     near = np.abs(uni[:, None] - zs[None, :]).min(axis=1) < 0.5 * distance_step_m if uni.size else np.zeros(0, bool)
     uni = uni[~near]
-    mids = 0.5 * (zs[:-1] + zs[1:])
     nodes = np.unique(np.concatenate((zs, uni)))
-    # a node between any two adjacent stops
+    # a node between any two adjacent stops (the fine point nearest the middle)
     pos = np.searchsorted(nodes, zs)
-    gap = np.diff(pos) == 1
-    nodes = np.unique(np.concatenate((nodes, mids[gap])))
+    gap = np.flatnonzero(np.diff(pos) == 1)
+    if gap.size:
+        mids = 0.5 * (zs[gap] + zs[gap + 1])
+        j = np.clip(np.searchsorted(fs, mids), 1, fs.size - 1)
+        mids = np.where(mids - fs[j - 1] <= fs[j] - mids, fs[j - 1], fs[j])
+        nodes = np.unique(np.concatenate((nodes, mids[~np.isin(mids, zs)])))
     stop = np.isin(nodes, zs)
     dwell = np.zeros(nodes.size)
     dwell[np.searchsorted(nodes, zs)] = zd
-    # segment caps from the fine caps (stop points excluded: they are nodes of their own)
-    fcap = fc.copy()
-    at_stop = np.isin(fs, zs)
-    fcap[at_stop] = np.inf
-    lo = np.clip(np.searchsorted(fs, nodes[:-1], side="right") - 1, 0, fs.size - 1)
-    hi = np.clip(np.searchsorted(fs, nodes[1:], side="left"), 0, fs.size - 1)
-    cum_min = _range_min(fcap, lo, hi)
-    if np.any(cum_min <= 0):
-        k = int(np.flatnonzero(cum_min <= 0)[0])
-        raise EcoVelocityError(f"speed cap <= 0 on the segment at {nodes[k]:.0f} m")
+    node_idx = np.searchsorted(fs, nodes)
+    node_cap = fcap[node_idx]
+    node_cap[stop] = np.inf
+    fine_seg = np.searchsorted(nodes, fs, side="right") - 1
+    inner = ~np.isin(np.arange(fs.size), node_idx) & np.isfinite(fcap) & (fine_seg >= 0) & (fine_seg < nodes.size - 1)
+    inner_seg = fine_seg[inner]
+    inner_frac = (fs[inner] - nodes[inner_seg]) / (nodes[inner_seg + 1] - nodes[inner_seg])
+    inner_cap = fcap[inner]
+    if np.any(inner_cap <= 0) or np.any(node_cap <= 0):
+        bad = nodes[inner_seg[inner_cap <= 0]] if np.any(inner_cap <= 0) else nodes[node_cap <= 0]
+        raise EcoVelocityError(f"speed cap <= 0 away from a stop near {bad[0] - s0:.0f} m")
+    seg_cap = np.minimum(node_cap[:-1], node_cap[1:])
+    if inner_seg.size:
+        np.minimum.at(seg_cap, inner_seg, inner_cap)
     pd = np.asarray(profile_distance_m, dtype=float)
     pg = np.asarray(profile_grade, dtype=float)
     grade = _segment_mean(pd, pg, nodes)
-    return EcoRoad(distance_m=nodes - s0, speed_cap_mps=cum_min, grade=grade, stop=stop, dwell_s=dwell,
-                   profile_distance_m=pd - s0, profile_grade=pg)
+    return EcoRoad(distance_m=nodes - s0, speed_cap_mps=seg_cap, node_cap_mps=node_cap,
+                   inner_segment=inner_seg.astype(np.int64), inner_fraction=inner_frac, inner_cap_mps=inner_cap,
+                   grade=grade, stop=stop, dwell_s=dwell, profile_distance_m=pd - s0, profile_grade=pg)
 
 
 def _range_min(x: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
@@ -423,11 +470,68 @@ def cost_surface(vehicle: Vehicle, equivalence_factor: float, *, speed_max_mps: 
 
 
 # ---- the DP ------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class TransitionTables:
+    """Everything one eco DP solve needs, for any time price (see :func:`transition_tables`)."""
+
+    cost: np.ndarray  # (N-1, M, T) float32 stage CO2 [g], inf where inadmissible
+    lo: np.ndarray  # (N-1, M) first target state of each (segment, state)
+    cnt: np.ndarray  # (N-1, M) number of target states
+    ds: np.ndarray  # (N-1,) segment lengths [m]
+    v_state: np.ndarray  # (M,) speed of each state [m/s]
+    n_state_max: np.ndarray  # (N,) highest admissible state at each node
+    de: float  # state step [J/kg]
+    rate: np.ndarray  # the cost surface [g/s] and its power axis [W]
+    p_axis: np.ndarray
+
+
+def transition_tables(road: EcoRoad, vehicle: Vehicle, *, equivalence_factor: float, driver: Any = "typical",
+                      kinetic_step_j_per_kg: float = KINETIC_STEP_J_PER_KG, control_step_w: float = 1000.0,
+                      soc_min: float | None = None, soc_max: float | None = None) -> TransitionTables:
+    """Admissible transitions of every segment and their CO2 (the part of a solve that does not
+    depend on the time price)."""
+    p = _full_limit_driver(driver)
+    de = float(kinetic_step_j_per_kg)
+    if not (de > 0 and math.isfinite(de)):
+        raise EcoVelocityError(f"kinetic_step_j_per_kg must be > 0, got {kinetic_step_j_per_kg}")
+    ds = np.diff(road.distance_m)
+    min_ds = float(ds.min())
+    a_launch = max(p.accel_max_mps2 - p.accel_speed_slope_1_s * math.sqrt(2 * de), p.accel_min_mps2)
+    if de > min(a_launch, p.decel_mps2) * min_ds:
+        raise EcoVelocityError(
+            f"kinetic_step_j_per_kg {de:g} is too coarse for the shortest segment ({min_ds:.1f} m): "
+            f"a launch or a stop needs at most {min(a_launch, p.decel_mps2) * min_ds:.2f} J/kg")
+    node_cap_e = 0.5 * np.minimum(road.node_cap_mps, 100.0) ** 2
+    n_state_max = np.floor(node_cap_e / de + 1e-9).astype(np.int64)
+    n_state_max[road.stop] = 0
+    if np.any(n_state_max[~road.stop] < 1):
+        k = int(np.flatnonzero((n_state_max < 1) & ~road.stop)[0])
+        raise EcoVelocityError(f"the speed cap at {road.distance_m[k]:.0f} m is below the first speed "
+                               f"state ({math.sqrt(2 * de):.2f} m/s); use a finer kinetic_step_j_per_kg")
+    v_state = np.sqrt(2.0 * de * np.arange(int(n_state_max.max()) + 1))
+    t_max = int(math.ceil((p.accel_max_mps2 + p.decel_mps2) * float(ds.max()) / de)) + 2
+    g = GRAVITY_MPS2
+    power_min = -vehicle.mass_kg * (p.decel_mps2 + g * max(0.0, -float(road.grade.min()))) * float(v_state[-1])
+    v_axis, p_axis, rate, pmax = cost_surface(vehicle, equivalence_factor, speed_max_mps=float(v_state[-1]),
+                                              power_min_w=power_min, control_step_w=control_step_w,
+                                              soc_min=soc_min, soc_max=soc_max)
+    k_aero = 0.5 * vehicle.air_density_kg_m3 * vehicle.frontal_area_m2 * vehicle.drag_coefficient
+    inner_ptr = np.searchsorted(road.inner_segment, np.arange(ds.size + 1)).astype(np.int64)
+    cost, lo, cnt = K.transition_costs(
+        ds, road.grade, n_state_max, road.stop, inner_ptr, road.inner_fraction,
+        0.5 * road.inner_cap_mps ** 2, de, t_max, p.accel_max_mps2, p.accel_speed_slope_1_s,
+        p.accel_min_mps2, p.decel_mps2, vehicle.mass_kg, g, vehicle.cr0, vehicle.crv_s_m, k_aero,
+        rate, pmax, float(v_axis[0]), SURFACE_SPEED_STEP_MPS, float(p_axis[0]), SURFACE_POWER_STEP_W,
+        vehicle.fuel_co2_g_per_g)
+    return TransitionTables(cost=cost, lo=lo, cnt=cnt, ds=ds, v_state=v_state, n_state_max=n_state_max, de=de,
+                            rate=rate, p_axis=p_axis)
+
+
 def eco_velocity(road: EcoRoad, vehicle: Vehicle, *, equivalence_factor: float,
                  time_budget_s: float | None = None, driver: Any = "typical",
                  kinetic_step_j_per_kg: float = KINETIC_STEP_J_PER_KG, control_step_w: float = 1000.0,
                  soc_min: float | None = None, soc_max: float | None = None,
-                 name: str = "eco") -> EcoVelocity:
+                 if_infeasible: str = "raise", name: str = "eco") -> EcoVelocity:
     """The CO2-optimal velocity on ``road`` within ``time_budget_s`` (see module docstring).
 
     Parameters
@@ -449,51 +553,29 @@ def eco_velocity(road: EcoRoad, vehicle: Vehicle, *, equivalence_factor: float,
         Resolution of the power-split candidates in the cost surface.
     soc_min, soc_max : float [-], optional
         SOC window whose middle sets the OCV weighing battery power (default the vehicle's).
+    if_infeasible : {"raise", "fastest"}
+        When even the fastest profile on the grid arrives after ``time_budget_s``: raise
+        :class:`TimeBudgetError` (default), or return the fastest profile with
+        ``time_budget_met`` False (a plan then says so).
 
     Raises
     ------
     TimeBudgetError
-        If even the fastest profile on the grid arrives after ``time_budget_s``.
+        If even the fastest profile on the grid arrives after ``time_budget_s`` (and
+        ``if_infeasible="raise"``).
     EcoVelocityError
         For a grid too coarse to launch from or stop at a node, or bad options.
     """
     from simcore.velocity import DriverParams  # noqa: F401  (import cost only when used)
 
     t0 = time.perf_counter()
-    p = _full_limit_driver(driver)
-    de = float(kinetic_step_j_per_kg)
-    if not (de > 0 and math.isfinite(de)):
-        raise EcoVelocityError(f"kinetic_step_j_per_kg must be > 0, got {kinetic_step_j_per_kg}")
     if not (equivalence_factor >= 0 and math.isfinite(equivalence_factor)):
         raise EcoVelocityError(f"equivalence_factor must be >= 0, got {equivalence_factor}")
-    ds = np.diff(road.distance_m)
-    min_ds = float(ds.min())
-    a_launch = max(p.accel_max_mps2 - p.accel_speed_slope_1_s * math.sqrt(2 * de), p.accel_min_mps2)
-    if de > min(a_launch, p.decel_mps2) * min_ds:
-        raise EcoVelocityError(
-            f"kinetic_step_j_per_kg {de:g} is too coarse for the shortest segment ({min_ds:.1f} m): "
-            f"a launch or a stop needs at most {min(a_launch, p.decel_mps2) * min_ds:.2f} J/kg")
-    cap_e = 0.5 * road.speed_cap_mps ** 2
-    node_cap_e = np.minimum(np.concatenate((cap_e, [np.inf])), np.concatenate(([np.inf], cap_e)))
-    n_state_max = np.floor(node_cap_e / de + 1e-9).astype(np.int64)
-    n_state_max[road.stop] = 0
-    if np.any(n_state_max[~road.stop] < 1):
-        k = int(np.flatnonzero((n_state_max < 1) & ~road.stop)[0])
-        raise EcoVelocityError(f"the speed cap at {road.distance_m[k]:.0f} m is below the first speed "
-                               f"state ({math.sqrt(2 * de):.2f} m/s); use a finer kinetic_step_j_per_kg")
-    v_state = np.sqrt(2.0 * de * np.arange(int(n_state_max.max()) + 1))
-    t_max = int(math.ceil((p.accel_max_mps2 + p.decel_mps2) * float(ds.max()) / de)) + 2
-    g = GRAVITY_MPS2
-    power_min = -vehicle.mass_kg * (p.decel_mps2 + g * max(0.0, -float(road.grade.min()))) * float(v_state[-1])
-    v_axis, p_axis, rate, pmax = cost_surface(vehicle, equivalence_factor, speed_max_mps=float(v_state[-1]),
-                                              power_min_w=power_min, control_step_w=control_step_w,
-                                              soc_min=soc_min, soc_max=soc_max)
-    k_aero = 0.5 * vehicle.air_density_kg_m3 * vehicle.frontal_area_m2 * vehicle.drag_coefficient
-    cost, lo, cnt = K.transition_costs(
-        ds, road.grade, n_state_max, road.stop, de, t_max, p.accel_max_mps2, p.accel_speed_slope_1_s,
-        p.accel_min_mps2, p.decel_mps2, vehicle.mass_kg, g, vehicle.cr0, vehicle.crv_s_m, k_aero,
-        rate, pmax, float(v_axis[0]), SURFACE_SPEED_STEP_MPS, float(p_axis[0]), SURFACE_POWER_STEP_W,
-        vehicle.fuel_co2_g_per_g)
+    tab = transition_tables(road, vehicle, equivalence_factor=equivalence_factor, driver=driver,
+                            kinetic_step_j_per_kg=kinetic_step_j_per_kg, control_step_w=control_step_w,
+                            soc_min=soc_min, soc_max=soc_max)
+    cost, lo, cnt, ds, v_state = tab.cost, tab.lo, tab.cnt, tab.ds, tab.v_state
+    rate, p_axis, de = tab.rate, tab.p_axis, tab.de
     dwell = road.dwell_total_s
     solves = 0
 
@@ -511,7 +593,13 @@ def eco_velocity(road: EcoRoad, vehicle: Vehicle, *, equivalence_factor: float,
     min_time = fast[1]
     best = solve(0.0)
     mu = 0.0
-    if time_budget_s is not None and best[1] > time_budget_s:
+    if if_infeasible not in ("raise", "fastest"):
+        raise EcoVelocityError(f"if_infeasible must be 'raise' or 'fastest', got {if_infeasible!r}")
+    met = True
+    if time_budget_s is not None and best[1] > time_budget_s and min_time > time_budget_s + 1e-9 \
+            and if_infeasible == "fastest":
+        best, mu, met = fast, MIN_TIME_PRICE_G_PER_S, False
+    elif time_budget_s is not None and best[1] > time_budget_s:
         if min_time > time_budget_s + 1e-9:
             raise TimeBudgetError(
                 f"time budget {time_budget_s:.0f} s is shorter than the fastest profile within the limits "
@@ -543,6 +631,7 @@ def eco_velocity(road: EcoRoad, vehicle: Vehicle, *, equivalence_factor: float,
     return EcoVelocity(
         cycle=cycle, sample_distance_m=s_k, distance_m=road.distance_m.copy(), speed_mps=v_nodes, trip_time_s=float(trip_time),
         time_budget_s=None if time_budget_s is None else float(time_budget_s), min_time_s=float(min_time),
+        time_budget_met=met,
         time_price_g_per_s=float(mu), equivalence_factor=float(equivalence_factor), co2_model_g=co2_model,
         solves=solves, compute_time_s=time.perf_counter() - t0,
         options={"distance_step_m": float(np.median(ds)), "kinetic_step_j_per_kg": de,
@@ -559,37 +648,9 @@ def _standstill_rate_g_s(vehicle: Vehicle, s: float, rate: np.ndarray, p_axis: n
 def _cycle_from_nodes(road: EcoRoad, v: np.ndarray, name: str) -> tuple[DriveCycle, np.ndarray]:
     """Node speeds (constant acceleration between nodes) and dwells → a 1 Hz cycle and the
     exact position of each sample."""
+    from simcore.velocity import samples_from_nodes
+
     t_k, v_k, s_k, g_k = samples_from_nodes(road.distance_m, v, road.dwell_s, road.profile_distance_m,
                                             road.profile_grade)
     return DriveCycle(name, t_k, v_k, g_k), s_k
 
-
-def samples_from_nodes(s, v, dwell_node, s0, grade0):
-    """TEMP: moved to simcore.velocity after the split lands."""
-    ds = np.diff(s)
-    vsum = v[:-1] + v[1:]
-    seg_dt = 2.0 * ds / vsum
-    seg_a = (v[1:] ** 2 - v[:-1] ** 2) / (2.0 * ds)
-    t_arr = np.concatenate(([0.0], np.cumsum(seg_dt))) + np.concatenate(
-        ([0.0], np.cumsum(dwell_node[:-1])))
-    t_dep = t_arr + dwell_node
-    total_s = float(t_arr[-1])
-    t_k = np.arange(int(math.ceil(total_s - 1e-9)) + 1, dtype=float)
-    i = np.clip(np.searchsorted(t_dep, t_k, side="right") - 1, 0, s.size - 2)
-    tau = t_k - t_dep[i]
-    moving = (tau >= 0.0) & (tau <= seg_dt[i])
-    tau_m = np.clip(tau, 0.0, seg_dt[i])
-    v_k = np.where(moving, v[i] + seg_a[i] * tau_m, 0.0)
-    s_k = np.where(moving, s[i] + v[i] * tau_m + 0.5 * seg_a[i] * tau_m ** 2,
-                   np.where(tau < 0.0, s[i], s[i + 1]))
-    v_k = np.clip(v_k, 0.0, np.maximum(v[i], v[i + 1]))
-    eps = 1e-9 * max(1.0, total_s)
-    at_end = moving & (np.abs(tau - seg_dt[i]) <= eps)
-    v_k[at_end], s_k[at_end] = v[i + 1][at_end], s[i + 1][at_end]
-    at_start = moving & (np.abs(tau) <= eps)
-    v_k[at_start], s_k[at_start] = v[i][at_start], s[i][at_start]
-    v_k[0] = 0.0
-    v_k[-1] = 0.0
-    s_k[-1] = s[-1]
-    g_k = np.interp(np.clip(s_k, s0[0], s0[-1]), s0, grade0)
-    return t_k, v_k, s_k, g_k

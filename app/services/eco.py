@@ -77,7 +77,7 @@ def eco_section(prof: dict[str, Any], *, cycle, problem, vehicle, time_slack: fl
     budget = float(cycle.duration_s) * (1.0 + time_slack)
     eco = eco_velocity(road, vehicle, equivalence_factor=cd.equivalence_factor, time_budget_s=budget,
                        driver=driver, soc_min=problem.soc_min, soc_max=problem.soc_max,
-                       name=f"{cycle.name} eco")
+                       if_infeasible="fastest", name=f"{cycle.name} eco")
     timings["eco_velocity"] = time.perf_counter() - t
     eco_problem = TripProblem.create(eco.cycle, vehicle, soc_init=problem.soc_init, soc_min=problem.soc_min,
                                      soc_max=problem.soc_max, grid_co2_g_per_kwh=problem.grid_co2_g_per_kwh,
@@ -119,6 +119,12 @@ def eco_section(prof: dict[str, Any], *, cycle, problem, vehicle, time_slack: fl
         "eco_time_s": float(eco.cycle.duration_s),
         "trip_time_s": eco.trip_time_s,
         "min_time_s": eco.min_time_s,
+        "time_budget_met": eco.time_budget_met,
+        "time_note": None if eco.time_budget_met else (
+            f"the fastest eco profile on the DP grid takes {eco.min_time_s:.0f} s, "
+            f"{100 * (eco.min_time_s / float(cycle.duration_s) - 1):.1f} % more than the predicted drive: "
+            f"it is used as it is; a time_slack of at least "
+            f"{max(eco.min_time_s / float(cycle.duration_s) - 1, 0) + 0.005:.3f} gives a budget it meets"),
         "time_price_g_per_s": eco.time_price_g_per_s,
         "equivalence_factor": cd.equivalence_factor,
         "equivalence_factor_source": ("CO2 parity: the trip lies within the all-electric range, the floor does "

@@ -3,7 +3,8 @@
 Charts (also served alone at ``/v1/plans/{id}/plots/{name}.svg``): ``route`` (the route's
 shape, lon/lat), ``elevation`` (elevation and grade against distance), ``velocity`` (speed
 against time), ``soc`` (each strategy's SOC against distance, with SOC_ref), ``co2`` (CO2 per
-mile of each strategy, fuel and grid parts). Text is drawn as paths (``svg.fonttype =
+mile of each strategy, fuel and grid parts), ``eco`` (predicted and eco speed against distance with
+the limits and the stops, when the plan has an eco velocity). Text is drawn as paths (``svg.fonttype =
 "path"``) and the page holds no script and links no font or stylesheet: it renders offline.
 Figures are built with :class:`matplotlib.figure.Figure` (no pyplot state), so rendering is
 thread-safe.
@@ -17,7 +18,7 @@ import math
 import re
 from typing import Any
 
-PLOTS = ("route", "elevation", "velocity", "soc", "co2")
+PLOTS = ("route", "elevation", "velocity", "soc", "co2", "eco")
 M_PER_KM = 1000.0
 MPS_PER_MPH = 0.44704
 COLORS = ("#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b", "#e377c2", "#17becf")
@@ -133,7 +134,42 @@ def _co2(plan: dict[str, Any]):
     return fig
 
 
-_DRAW = {"route": _route, "elevation": _elevation, "velocity": _velocity, "soc": _soc, "co2": _co2}
+def _eco(plan: dict[str, Any]):
+    """Predicted vs eco speed against distance, with the posted limit and the stops."""
+    eco = plan.get("eco")
+    fig = _figure()
+    ax = fig.add_subplot()
+    if not eco:
+        ax.text(0.5, 0.5, "no eco velocity in this plan (plan with eco_velocity)", ha="center", va="center",
+                transform=ax.transAxes)
+        ax.set_axis_off()
+        return fig
+    ch = eco["chart"]
+
+    def km(xs):
+        return [x / M_PER_KM for x in xs]
+
+    def mph(xs):
+        return [x / MPS_PER_MPH for x in xs]
+
+    ax.step(km(ch["speed_limit"]["distance_m"]), mph(ch["speed_limit"]["speed_mps"]), where="post", color="#999",
+            lw=0.9, label="speed limit")
+    ax.plot(km(ch["predicted"]["distance_m"]), mph(ch["predicted"]["speed_mps"]), color=COLORS[0], lw=0.9,
+            label=f"predicted ({eco['predicted_time_s'] / 60:.1f} min)")
+    ax.plot(km(ch["eco"]["distance_m"]), mph(ch["eco"]["speed_mps"]), color=COLORS[2], lw=1.1,
+            label=f"eco ({eco['eco_time_s'] / 60:.1f} min)")
+    if ch["stop_distance_m"]:
+        ax.plot(km(ch["stop_distance_m"]), [0.0] * len(ch["stop_distance_m"]), "v", color=COLORS[1], ms=4,
+                label="stop")
+    ax.set_xlabel("distance [km]")
+    ax.set_ylabel("speed [mph]")
+    saved = ", ".join(f"{n} {v['percent']:.1f} %" for n, v in eco["co2_saved"].items() if v.get("percent") is not None)
+    ax.set_title(f"Predicted and eco velocity (time slack {eco['time_slack']:g}; CO2 saved: {saved})", fontsize=9)
+    ax.legend(loc="upper right", fontsize=7)
+    return fig
+
+
+_DRAW = {"route": _route, "elevation": _elevation, "velocity": _velocity, "soc": _soc, "co2": _co2, "eco": _eco}
 
 
 def plot_svg(plan: dict[str, Any], name: str) -> str:
@@ -166,7 +202,9 @@ def report_html(plan_id: str, created_at: float, plan: dict[str, Any], svgs: dic
     figures = "\n".join(
         f'<figure id="plot-{n}"><figcaption>{e(cap)} (<a href="plots/{n}.svg">SVG</a>)</figcaption>{svgs[n]}</figure>'
         for n, cap in (("route", "Route"), ("elevation", "Elevation and grade"), ("velocity", "Predicted velocity"),
-                       ("soc", "State of charge against distance, with SOC_ref"), ("co2", "CO2 by strategy")))
+                       ("soc", "State of charge against distance, with SOC_ref"), ("co2", "CO2 by strategy"))
+        + ((("eco", "Predicted and eco velocity against distance, with the limits and the stops"),)
+           if plan.get("eco") else ()))
     rt = f", {trip['round_trips']} round trips" if trip.get("round_trips") else ""
     return f"""<!doctype html>
 <html lang="en"><head><meta charset="utf-8">

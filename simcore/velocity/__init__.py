@@ -34,13 +34,21 @@ from simcore.velocity.drivers import (
     accel_limit_mps2,
     turn_speed_mps,
 )
-from simcore.velocity.predict import predict_velocity
+from simcore.velocity.predict import (
+    RoadConstraints,
+    predict_velocity,
+    road_constraints,
+    samples_from_nodes,
+)
 
 __all__ = [
     "DRIVER_PRESETS",
     "STOP_KINDS",
     "DriverParams",
+    "RoadConstraints",
     "accel_limit_mps2",
     "predict_velocity",
+    "road_constraints",
+    "samples_from_nodes",
     "turn_speed_mps",
 ]

@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -45,7 +46,7 @@ from simcore.velocity.passes import (
     internal_grid,
 )
 
-__all__ = ["predict_velocity"]
+__all__ = ["RoadConstraints", "predict_velocity", "road_constraints", "samples_from_nodes"]
 
 
 def as_1d(x: Any, name: str, n: int | None = None) -> np.ndarray:
@@ -192,6 +193,45 @@ def _predict_samples(distance_m: Any, speed_limit_mps: Any, *,
                      ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """:func:`predict_velocity` as arrays: time [s], speed [m/s], exact position [m], grade."""
     p = resolve_driver(driver)
+    c = road_constraints(distance_m, speed_limit_mps, stop_distance_m=stop_distance_m, stop_kind=stop_kind,
+                         curvature_1_m=curvature_1_m, grade=grade, turn_angle_deg=turn_angle_deg,
+                         driver=p, seed=seed)
+    s, cap = c.distance_m, c.cap_mps
+    jerk = -1.0 if p.jerk_mps3 is None else float(p.jerk_mps3)
+    vb = backward_pass(s, cap, float(p.decel_mps2), jerk)
+    v = forward_pass(s, vb, float(p.accel_max_mps2), float(p.accel_speed_slope_1_s),
+                     float(p.accel_min_mps2), jerk)
+    return samples_from_nodes(s, v, c.dwell_s, c.profile_distance_m, c.profile_grade)
+
+
+@dataclass(frozen=True)
+class RoadConstraints:
+    """What the driver must respect, on the predictor's internal grid (<= 2 m spacing).
+
+    ``distance_m`` (n,) [m] grid; ``cap_mps`` (n,) [m/s] target speed at each point
+    (``limit * traffic_factor``, curve, turn and yield speeds; 0 at standstills);
+    ``dwell_s`` (n,) [s] standing time at each point; ``stop_distance_m``/``stop_dwell_s``
+    the standstills (origin and destination included) and their dwell;
+    ``profile_distance_m``/``profile_grade`` the input grade. The eco-velocity planner
+    (:mod:`simcore.eco_velocity`) reads the same constraints with traffic factor 1.
+    """
+
+    distance_m: np.ndarray
+    cap_mps: np.ndarray
+    dwell_s: np.ndarray
+    stop_distance_m: np.ndarray
+    stop_dwell_s: np.ndarray
+    profile_distance_m: np.ndarray
+    profile_grade: np.ndarray
+
+
+def road_constraints(distance_m: Any, speed_limit_mps: Any, *,
+                     stop_distance_m: Any = (), stop_kind: Any = (), curvature_1_m: Any = None,
+                     grade: Any = None, turn_angle_deg: Any = None,
+                     driver: str | DriverParams = "typical", seed: int | None = None) -> RoadConstraints:
+    """Step 1 of :func:`predict_velocity` (the target speed and the stops the driver makes),
+    same arguments and errors; see its Notes."""
+    p = resolve_driver(driver)
     if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int | np.integer)):
         raise ValueError(f"seed must be an integer or None, got {seed!r}")
     s_in = as_1d(distance_m, "distance_m")
@@ -324,13 +364,16 @@ def _predict_samples(distance_m: Any, speed_limit_mps: Any, *,
     dwell_node = np.zeros(s.size)
     dwell_node[zpos] = gd
 
-    # ---- passes ----
-    jerk = -1.0 if p.jerk_mps3 is None else float(p.jerk_mps3)
-    vb = backward_pass(s, cap, float(p.decel_mps2), jerk)
-    v = forward_pass(s, vb, float(p.accel_max_mps2), float(p.accel_speed_slope_1_s),
-                      float(p.accel_min_mps2), jerk)
+    return RoadConstraints(distance_m=s, cap_mps=cap, dwell_s=dwell_node, stop_distance_m=gs,
+                           stop_dwell_s=gd, profile_distance_m=s0, profile_grade=grade0)
 
-    # ---- distance → time ----
+
+def samples_from_nodes(s: np.ndarray, v: np.ndarray, dwell_node: np.ndarray, s0: np.ndarray,
+                       grade0: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Step 4 of :func:`predict_velocity`: speeds at grid points (constant acceleration between
+    them) and dwells → samples at whole seconds: time [s], speed [m/s], exact position [m] and
+    grade (interpolated on the profile ``s0``, ``grade0``). Two adjacent points may not both
+    be standstills."""
     ds = np.diff(s)
     vsum = v[:-1] + v[1:]
     seg_dt = 2.0 * ds / vsum  # vsum > 0: zero nodes are never adjacent (see merging above)
@@ -354,8 +397,8 @@ def _predict_samples(distance_m: Any, speed_limit_mps: Any, *,
     v_k[at_end], s_k[at_end] = v[i + 1][at_end], s[i + 1][at_end]
     at_start = moving & (np.abs(tau) <= eps)
     v_k[at_start], s_k[at_start] = v[i][at_start], s[i][at_start]
-    v_k[0] = 0.0
-    v_k[-1] = 0.0
+    v_k[0] = v[0]
+    v_k[-1] = v[-1]
     s_k[-1] = s[-1]
     g_k = np.interp(np.clip(s_k, s0[0], s0[-1]), s0, grade0)
     return t_k, v_k, s_k, g_k

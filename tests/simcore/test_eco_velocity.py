@@ -93,18 +93,20 @@ def test_limits_stops_and_comfort_on_the_1hz_cycle(veh):
     road = E.eco_road_from_constraints(fs, cap, stops, [20.0, 2.0], [0.0, length], [0.0, 0.0])
     free = E.eco_velocity(road, veh, equivalence_factor=0.5)  # cheap battery: a faster optimum
     res = E.eco_velocity(road, veh, equivalence_factor=0.5, time_budget_s=0.5 * (free.trip_time_s + free.min_time_s))
-    # node speeds within the cap of every fine point between their neighbours
-    for s0, s1, va, vb in zip(res.distance_m[:-1], res.distance_m[1:], res.speed_mps[:-1], res.speed_mps[1:],
-                              strict=True):
-        inside = (fs >= s0) & (fs <= s1) & ~np.isin(fs, stops)
-        if inside.any():
-            assert max(va, vb) <= cap[inside].min() + 1e-9
-    # 1 Hz: speed at each second's exact position within every cap within 2 m of it
+    # at every fine point the motion's v^2 (linear in distance between nodes) is within its cap
+    d, v = res.distance_m, res.speed_mps
+    free_pts = ~np.isin(fs, stops) & (fs > 0) & (fs < length)
+    v2 = np.interp(fs[free_pts], d, v ** 2)
+    assert np.all(v2 <= cap[free_pts] ** 2 + 1e-6)
+    assert v2.max() > 0.9 * 25.0 ** 2 or cap[free_pts].min() == 5.0  # the caps are reached, not avoided
+    # 1 Hz: speed at each second's exact position within the larger cap of its two fine neighbours
     cyc = res.cycle
-    for s_k, v_k in zip(res.sample_distance_m, cyc.speed_mps, strict=True):
-        near = (np.abs(fs - s_k) <= 2.0) & ~np.isin(fs, stops)
-        if near.any():
-            assert v_k <= cap[near].min() + 1e-9
+    j = np.clip(np.searchsorted(fs, res.sample_distance_m), 1, fs.size - 1)
+    bound = np.maximum(cap[j - 1], cap[j])
+    assert np.all(cyc.speed_mps <= bound + 1e-6)
+    # and at the turn (2000-2010 m) no faster than its 5 m/s
+    at_turn = (res.sample_distance_m >= 2_000.0) & (res.sample_distance_m <= 2_010.0)
+    assert np.all(cyc.speed_mps[at_turn] <= 5.0 + 1e-6)
     pos = res.sample_distance_m
     # a standstill of the right length at each stop
     for s_stop, dwell in zip(stops, [20.0, 2.0], strict=True):
@@ -157,17 +159,11 @@ def test_dp_matches_brute_force_on_a_tiny_road(veh):
         res = E.eco_velocity(road, veh, equivalence_factor=S_FACTOR, kinetic_step_j_per_kg=de,
                              time_budget_s=None) if mu == 0 else None
         # stage costs as the DP sees them, read back for the enumeration
-        v_axis, p_axis, rate, pmax = E.cost_surface(veh, S_FACTOR, speed_max_mps=11.0, power_min_w=-60e3)
-        ds = np.diff(road.distance_m)
-        n_max = np.full(6, int(0.5 * 11.0 ** 2 / de + 1e-9))
-        n_max[[0, -1]] = 0
-        k_aero = 0.5 * veh.air_density_kg_m3 * veh.frontal_area_m2 * veh.drag_coefficient
-        cost, lo, cnt = K.transition_costs(ds, road.grade, n_max, road.stop, de, 20, 1.4, 0.040, 0.25, 1.5,
-                                           veh.mass_kg, 9.80665, veh.cr0, veh.crv_s_m, k_aero, rate, pmax,
-                                           float(v_axis[0]), 0.5, float(p_axis[0]), 1000.0, veh.fuel_co2_g_per_g)
-        v_state = np.sqrt(2 * de * np.arange(n_max.max() + 1))
+        tab = E.transition_tables(road, veh, equivalence_factor=S_FACTOR, kinetic_step_j_per_kg=de)
+        cost, lo, cnt, ds, v_state, n_max = tab.cost, tab.lo, tab.cnt, tab.ds, tab.v_state, tab.n_state_max
+        assert n_max[1] == int(0.5 * 11.0 ** 2 / de + 1e-9)
 
-        def stage(i, a, b):
+        def stage(i, a, b, cost=cost, lo=lo, cnt=cnt, ds=ds, v_state=v_state, mu=mu):
             if not (lo[i, a] <= b < lo[i, a] + cnt[i, a]):
                 return math.inf
             return float(cost[i, a, b - lo[i, a]]) + mu * 2 * ds[i] / (v_state[a] + v_state[b])
@@ -194,15 +190,9 @@ def test_every_admissible_transition_is_offered(veh):
     """The DP's transition set equals the independent rule (accel law, decel, caps)."""
     de = 5.0
     road = flat_road(200.0, cap_mps=20.0)
-    ds = np.diff(road.distance_m)
-    n_max = np.full(road.distance_m.size, int(0.5 * 20.0 ** 2 / de + 1e-9))
-    n_max[road.stop] = 0
-    v_axis, p_axis, rate, pmax = E.cost_surface(veh, S_FACTOR, speed_max_mps=20.0, power_min_w=-60e3)
-    k_aero = 0.5 * veh.air_density_kg_m3 * veh.frontal_area_m2 * veh.drag_coefficient
-    _, lo, cnt = K.transition_costs(ds, road.grade, n_max, road.stop, de, 40, 1.4, 0.040, 0.25, 1.5,
-                                    veh.mass_kg, 9.80665, veh.cr0, veh.crv_s_m, k_aero, rate, pmax,
-                                    float(v_axis[0]), 0.5, float(p_axis[0]), 1000.0, veh.fuel_co2_g_per_g)
-    v_state = np.sqrt(2 * de * np.arange(n_max.max() + 1))
+    tab = E.transition_tables(road, veh, equivalence_factor=S_FACTOR, kinetic_step_j_per_kg=de)
+    lo, cnt, ds, v_state, n_max = tab.lo, tab.cnt, tab.ds, tab.v_state, tab.n_state_max
+    assert n_max.max() == int(0.5 * 20.0 ** 2 / de + 1e-9)
     for i in range(ds.size):
         for a in range(n_max[i] + 1):
             if road.stop[i] and a > 0:
