@@ -103,7 +103,7 @@ def charge_depletion_factor(problem, *, s_max: float = 20.0, tolerance: float = 
 
     Parameters
     ----------
-    problem : simcore.simulate.TripProblem
+    problem : simcore.problem.TripProblem
         The rest of the trip: its cycle, ``soc_init`` (the SOC now) and ``soc_min`` (the floor).
     s_max : float [-]
         Upper end of the search; a trip that cannot be driven down to the floor even at this

@@ -66,7 +66,7 @@ def eco_section(prof: dict[str, Any], *, cycle, problem, vehicle, time_slack: fl
     velocity."""
     from simcore.eco_velocity import eco_velocity
     from simcore.replan import charge_depletion_factor
-    from simcore.simulate import TripProblem
+    from simcore.problem import TripProblem
 
     timings: dict[str, float] = {}
     t = time.perf_counter()
