@@ -447,7 +447,10 @@ def cost_surface(vehicle: Vehicle, equivalence_factor: float, *, speed_max_mps: 
     voc = float(np.interp(0.5 * (smin + smax), vehicle.ocv_soc, vehicle.ocv_v))
     v_top = SURFACE_SPEED_STEP_MPS * math.ceil(speed_max_mps / SURFACE_SPEED_STEP_MPS + 1)
     v_top = max(v_top, 40.0)  # one cached table serves every road up to 144 km/h
-    p_lo = SURFACE_POWER_STEP_W * math.floor(min(power_min_w, -250e3) / SURFACE_POWER_STEP_W)
+    # the power axis avoids P = 0 (half a step off): there the motor carries no torque and the
+    # battery only the accessories, a single cheap point that interpolation would spread over
+    # a whole cell (at any P != 0 the machines' low-torque losses count)
+    p_lo = SURFACE_POWER_STEP_W * (math.floor(min(power_min_w, -250e3) / SURFACE_POWER_STEP_W) + 0.5)
     key = (hashlib.sha1(pt.tobytes()).hexdigest(), float(control_step_w), v_top, p_lo, round(voc, 9))
     hit = _HULLS.get(key)
     if hit is None:

@@ -16,7 +16,7 @@ import pytest
 
 from simcore import _eco_kernels as K
 from simcore import eco_velocity as E
-from simcore.powertrain import N_FLOW, _rear_limits_w, powertrain_of, traction_flows
+from simcore.powertrain import N_FLOW, _rear_limits_w, braking_flows, powertrain_of, traction_flows
 from simcore.vehicle import load_vehicle, road_load_force_n
 
 S_FACTOR = 2.33  # an equivalence factor near CO2 parity on the battery basis
@@ -37,8 +37,13 @@ def scan_rate_g_s(veh, v, p_wheel, s=S_FACTOR):
     """Equivalent fuel rate of the best split by a direct scan of rear powers (100 W steps)."""
     pt = powertrain_of(veh)
     voc = float(np.interp(0.5 * (veh.soc_min + veh.soc_max), veh.ocv_soc, veh.ocv_v))
-    lo, hi = _rear_limits_w(pt, v)
     out = np.zeros(N_FLOW)
+    if p_wheel <= 0:  # coasting or braking: regeneration and the accessories, no choice
+        braking_flows(pt, v, p_wheel, 1.0, out)
+        pb = out[1]
+        r = veh.r_discharge_ohm if pb > 0 else veh.r_charge_ohm
+        return s / veh.fuel_lhv_j_per_g * voc * (voc - math.sqrt(voc * voc - 4 * r * pb)) / (2 * r)
+    lo, hi = _rear_limits_w(pt, v)
     best = math.inf
     for pr in [*np.arange(lo, min(hi, p_wheel), 100.0), p_wheel]:
         if traction_flows(pt, v, p_wheel, float(pr), out):
@@ -58,14 +63,23 @@ def test_flat_cruise_is_the_steady_optimum_from_an_independent_scan(veh):
     per_m = np.array(per_m)
     v_star = float(speeds[np.argmin(per_m)])
     res = E.eco_velocity(flat_road(20_000.0), veh, equivalence_factor=S_FACTOR)
-    cruise = res.speed_mps[(res.distance_m > 5_000) & (res.distance_m < 15_000)]
-    assert cruise.max() - cruise.min() < 1e-9  # a steady cruise
-    # the state grid near 10 m/s is 0.48 m/s wide; the scan's 0.25 m/s
-    assert abs(cruise[0] - v_star) <= 0.5
-    # and its cost per metre is within 0.5 % of the scan's optimum
-    v = float(cruise[0])
-    p = float(road_load_force_n(veh, np.array([v]), np.array([0.0]), np.array([0.0]))[0]) * v
-    assert scan_rate_g_s(veh, v, p) / v <= 1.005 * per_m.min()
+    mid = (res.distance_m >= 5_000) & (res.distance_m <= 15_000)
+    d, v = res.distance_m[mid], res.speed_mps[mid]
+    dt = 2 * np.diff(d) / (v[:-1] + v[1:])
+    # the cruise may pulse and glide (the engine is more efficient at higher load); its mean
+    # speed is the steady optimum's and it stays near it
+    assert abs(np.diff(d).sum() / dt.sum() - v_star) <= 0.5
+    assert np.all(np.abs(v - v_star) <= 1.0)
+    # and, evaluated segment by segment with the scan (not the DP's cost surface), it costs no
+    # more per metre than the best steady speed (0.5 % for the 1 kW power grid of the surface)
+    vm = 0.5 * (v[:-1] + v[1:])
+    acc = np.diff(v ** 2) / (2 * np.diff(d))
+    force = road_load_force_n(veh, vm, acc, np.zeros_like(vm))
+    g = 0.0
+    for k in range(vm.size):
+        p = float(force[k] * vm[k])
+        g += scan_rate_g_s(veh, float(vm[k]), p) * dt[k]
+    assert g / np.diff(d).sum() <= 1.005 * per_m.min()
 
 
 def test_a_loose_budget_changes_nothing_and_a_tight_one_is_met(veh):
