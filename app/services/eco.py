@@ -65,8 +65,8 @@ def eco_section(prof: dict[str, Any], *, cycle, problem, vehicle, time_slack: fl
     strategy as the plan does, ``predicted`` holds each strategy's summary on the predicted
     velocity."""
     from simcore.eco_velocity import eco_velocity
-    from simcore.replan import charge_depletion_factor
     from simcore.problem import TripProblem
+    from simcore.replan import charge_depletion_factor
 
     timings: dict[str, float] = {}
     t = time.perf_counter()
