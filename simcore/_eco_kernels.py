@@ -227,8 +227,9 @@ def transition_costs(ds, grade, n_state_max, zero, inner_ptr, inner_frac, inner_
 
 
 @njit(cache=True)
-def backward(cost, lo, cnt, ds, v_state, mu):
-    """Cost-to-go from the start (state 0 at node 0) and the policy for time price ``mu`` [g/s].
+def backward(cost, lo, cnt, ds, v_state, mu, end_state, start_state):
+    """Cost-to-go from ``start_state`` at node 0 to ``end_state`` at the last node (0: standstill)
+    and the policy for time price ``mu`` [g/s].
 
     ``pol[i, a]`` is the transition index ``t`` chosen from state ``a`` at node ``i``
     (-1: no admissible continuation).
@@ -236,7 +237,7 @@ def backward(cost, lo, cnt, ds, v_state, mu):
     n_seg = cost.shape[0]
     m = cost.shape[1]
     j_next = np.full(m, np.inf)
-    j_next[0] = 0.0  # the destination: standstill
+    j_next[end_state] = 0.0
     j_cur = np.empty(m)
     pol = np.full((n_seg, m), -1, dtype=np.int16)
     for i in range(n_seg - 1, -1, -1):
@@ -258,16 +259,17 @@ def backward(cost, lo, cnt, ds, v_state, mu):
             j_cur[a] = best
             pol[i, a] = bt
         j_next, j_cur = j_cur, j_next
-    return j_next[0], pol
+    return j_next[start_state], pol
 
 
 @njit(cache=True)
-def forward(cost, lo, pol, ds, v_state):
-    """State index at every node from the start's standstill, the moving time [s] and the
-    stage CO2 [g] along the policy (-1 states if the policy breaks)."""
+def forward(cost, lo, pol, ds, v_state, start_state):
+    """State index at every node from ``start_state``, the moving time [s] and the stage CO2 [g]
+    along the policy (-1 states if the policy breaks)."""
     n_seg = pol.shape[0]
     states = np.zeros(n_seg + 1, dtype=np.int64)
-    a = 0
+    a = start_state
+    states[0] = a
     time_s = 0.0
     co2 = 0.0
     for i in range(n_seg):

@@ -534,7 +534,8 @@ def eco_velocity(road: EcoRoad, vehicle: Vehicle, *, equivalence_factor: float,
                  time_budget_s: float | None = None, driver: Any = "typical",
                  kinetic_step_j_per_kg: float = KINETIC_STEP_J_PER_KG, control_step_w: float = 1000.0,
                  soc_min: float | None = None, soc_max: float | None = None,
-                 if_infeasible: str = "raise", name: str = "eco") -> EcoVelocity:
+                 if_infeasible: str = "raise", start_speed_mps: float = 0.0,
+                 end_speed_mps: float | None = None, name: str = "eco") -> EcoVelocity:
     """The CO2-optimal velocity on ``road`` within ``time_budget_s`` (see module docstring).
 
     Parameters
@@ -556,6 +557,9 @@ def eco_velocity(road: EcoRoad, vehicle: Vehicle, *, equivalence_factor: float,
         Resolution of the power-split candidates in the cost surface.
     soc_min, soc_max : float [-], optional
         SOC window whose middle sets the OCV weighing battery power (default the vehicle's).
+    start_speed_mps, end_speed_mps : float [m/s]
+        Speed at the first and the last node when the road does not start or end with a stop
+        (a re-plan from a moving vehicle, a horizon joined to a plan); the nearest state is used.
     if_infeasible : {"raise", "fastest"}
         When even the fastest profile on the grid arrives after ``time_budget_s``: raise
         :class:`TimeBudgetError` (default), or return the fastest profile with
@@ -582,11 +586,14 @@ def eco_velocity(road: EcoRoad, vehicle: Vehicle, *, equivalence_factor: float,
     dwell = road.dwell_total_s
     solves = 0
 
+    a0 = 0 if road.stop[0] else _state_of(start_speed_mps, tab, 0)
+    b_end = 0 if road.stop[-1] else _state_of(end_speed_mps, tab, -1)
+
     def solve(mu: float):
         nonlocal solves
         solves += 1
-        _, pol = K.backward(cost, lo, cnt, ds, v_state, mu)
-        states, moving_s, co2 = K.forward(cost, lo, pol, ds, v_state)
+        _, pol = K.backward(cost, lo, cnt, ds, v_state, mu, b_end, a0)
+        states, moving_s, co2 = K.forward(cost, lo, pol, ds, v_state, a0)
         return states, moving_s + dwell, co2
 
     fast = solve(MIN_TIME_PRICE_G_PER_S)
@@ -640,6 +647,15 @@ def eco_velocity(road: EcoRoad, vehicle: Vehicle, *, equivalence_factor: float,
         options={"distance_step_m": float(np.median(ds)), "kinetic_step_j_per_kg": de,
                  "control_step_w": float(control_step_w), "nodes": int(road.distance_m.size),
                  "states": int(v_state.size)})
+
+
+def _state_of(speed_mps: float | None, tab: TransitionTables, node: int) -> int:
+    """The state nearest a speed at a node (at least 1: the node is not a stop)."""
+    if speed_mps is None or not math.isfinite(speed_mps) or speed_mps < 0:
+        raise EcoVelocityError("a road that does not start (end) with a stop needs start_speed_mps "
+                               "(end_speed_mps) >= 0")
+    k = int(round(0.5 * speed_mps ** 2 / tab.de))
+    return int(min(max(k, 1), tab.n_state_max[node]))
 
 
 def _standstill_rate_g_s(vehicle: Vehicle, s: float, rate: np.ndarray, p_axis: np.ndarray) -> float:
