@@ -136,6 +136,34 @@ class PlanRequest(StrategyOptions):
         return d
 
 
+class ProgressRequest(Strict):
+    """Where the vehicle is, its SOC and the time since it set off: re-plan the rest."""
+
+    model_config = ConfigDict(extra="forbid", json_schema_extra={"examples": [
+        {"lat_deg": 40.0114, "lon_deg": -83.0364, "soc": 0.8, "time_s": 240},
+        {"distance_m": 12000, "soc": 0.6, "time_s": 1500}]})
+
+    lat_deg: float | None = Field(None, ge=-90, le=90, allow_inf_nan=False, description="latitude [deg]")
+    lon_deg: float | None = Field(None, ge=-180, le=180, allow_inf_nan=False, description="longitude [deg]")
+    distance_m: float | None = Field(None, ge=0, le=2_000_000, allow_inf_nan=False,
+                                     description="distance driven along the trip [m] (instead of lat/lon)")
+    soc: float = Field(ge=0, le=1, allow_inf_nan=False, description="battery state of charge now [-]")
+    time_s: float = Field(ge=0, le=7 * 86400, allow_inf_nan=False, description="time since the trip started [s]")
+    speed_mps: float | None = Field(None, ge=0, le=70, allow_inf_nan=False,
+                                    description="speed now [m/s] (default: the plan's eco speed there)")
+    horizon_m: float = Field(5000.0, ge=200, le=100_000, allow_inf_nan=False,
+                             description="re-plan the eco velocity this far ahead [m]")
+
+    @model_validator(mode="after")
+    def _one_position(self):
+        has_ll = self.lat_deg is not None or self.lon_deg is not None
+        if has_ll and (self.lat_deg is None or self.lon_deg is None):
+            raise ValueError("give both lat_deg and lon_deg (or distance_m instead)")
+        if has_ll == (self.distance_m is not None):
+            raise ValueError("give the position as lat_deg/lon_deg or as distance_m (exactly one of them)")
+        return self
+
+
 class Profile(Strict):
     """A speed profile as JSON arrays (uniform time step)."""
 

@@ -23,6 +23,14 @@ CREATE TABLE IF NOT EXISTS plans (
     request_json TEXT NOT NULL,
     plan_json TEXT NOT NULL
 );
+CREATE TABLE IF NOT EXISTS revisions (
+    plan_id TEXT NOT NULL,
+    revision INTEGER NOT NULL,
+    created_at REAL NOT NULL,
+    request_json TEXT NOT NULL,
+    revision_json TEXT NOT NULL,
+    PRIMARY KEY (plan_id, revision)
+);
 CREATE TABLE IF NOT EXISTS jobs (
     id TEXT PRIMARY KEY,
     kind TEXT NOT NULL,
@@ -85,6 +93,32 @@ class Store:
     def count_plans(self) -> int:
         with self._db() as db:
             return int(db.execute("SELECT count(*) FROM plans").fetchone()[0])
+
+    # ---- revisions (re-plans from the vehicle's progress) --------------------------------
+    def add_revision(self, plan_id: str, request: dict[str, Any], revision: dict[str, Any]) -> tuple[int, float]:
+        """Store the next revision of a plan; returns its number (1, 2, ...) and time."""
+        now = time.time()
+        with self._db() as db:
+            row = db.execute("SELECT coalesce(max(revision), 0) FROM revisions WHERE plan_id = ?", (plan_id,)).fetchone()
+            n = int(row[0]) + 1
+            db.execute("INSERT INTO revisions VALUES (?, ?, ?, ?, ?)",
+                       (plan_id, n, now, json.dumps(request), json.dumps(revision)))
+        return n, now
+
+    def list_revisions(self, plan_id: str) -> list[dict[str, Any]]:
+        """Every revision of a plan, oldest first: ``revision``, ``created_at``, ``request`` and the
+        revision's own fields."""
+        with self._db() as db:
+            rows = db.execute("SELECT revision, created_at, request_json, revision_json FROM revisions "
+                              "WHERE plan_id = ? ORDER BY revision", (plan_id,)).fetchall()
+        return [{"revision": r["revision"], "created_at": r["created_at"], "request": json.loads(r["request_json"]),
+                 **json.loads(r["revision_json"])} for r in rows]
+
+    def last_revision(self, plan_id: str) -> dict[str, Any] | None:
+        with self._db() as db:
+            r = db.execute("SELECT revision, revision_json FROM revisions WHERE plan_id = ? "
+                           "ORDER BY revision DESC LIMIT 1", (plan_id,)).fetchone()
+        return None if r is None else {"revision": r["revision"], **json.loads(r["revision_json"])}
 
     # ---- jobs --------------------------------------------------------------------------
     def create_job(self, job_id: str, kind: str, request: dict[str, Any]) -> None:

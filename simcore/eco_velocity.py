@@ -195,6 +195,42 @@ class EcoRoad:
             profile_distance_m=np.concatenate([pd] + [k * length + pd[1:] for k in range(1, n)]),
             profile_grade=np.concatenate([self.profile_grade] + [self.profile_grade[1:]] * (n - 1)))
 
+    def then(self, other: EcoRoad) -> EcoRoad:
+        """This road, then ``other`` (its start joins this road's end; both must be stops)."""
+        if not (self.stop[-1] and other.stop[0]):
+            raise EcoVelocityError("roads join only at a stop (the end of one, the start of the next)")
+        off = self.length_m
+        n_seg = self.distance_m.size - 1
+        dwell_join = self.dwell_s.copy()
+        dwell_join[-1] = max(dwell_join[-1], float(other.dwell_s[0]))
+        return EcoRoad(
+            distance_m=np.concatenate((self.distance_m, off + other.distance_m[1:])),
+            speed_cap_mps=np.concatenate((self.speed_cap_mps, other.speed_cap_mps)),
+            node_cap_mps=np.concatenate((self.node_cap_mps, other.node_cap_mps[1:])),
+            inner_segment=np.concatenate((self.inner_segment, other.inner_segment + n_seg)),
+            inner_fraction=np.concatenate((self.inner_fraction, other.inner_fraction)),
+            inner_cap_mps=np.concatenate((self.inner_cap_mps, other.inner_cap_mps)),
+            grade=np.concatenate((self.grade, other.grade)),
+            stop=np.concatenate((self.stop, other.stop[1:])),
+            dwell_s=np.concatenate((dwell_join, other.dwell_s[1:])),
+            profile_distance_m=np.concatenate((self.profile_distance_m, off + other.profile_distance_m[1:])),
+            profile_grade=np.concatenate((self.profile_grade, other.profile_grade[1:])))
+
+    def head(self, to_m: float) -> EcoRoad:
+        """The road up to the node nearest ``to_m`` (a horizon; its end need not be a stop)."""
+        d = self.distance_m
+        k = int(np.clip(np.argmin(np.abs(d - to_m)), 1, d.size - 1))
+        sel = self.inner_segment < k
+        pmask = self.profile_distance_m <= d[k]
+        pd = np.concatenate((self.profile_distance_m[pmask], [d[k]]))
+        pg = np.concatenate((self.profile_grade[pmask], [np.interp(d[k], self.profile_distance_m, self.profile_grade)]))
+        keep = np.concatenate((np.diff(pd) > 0, [True]))
+        return EcoRoad(distance_m=d[:k + 1].copy(), speed_cap_mps=self.speed_cap_mps[:k].copy(),
+                       node_cap_mps=self.node_cap_mps[:k + 1].copy(), inner_segment=self.inner_segment[sel],
+                       inner_fraction=self.inner_fraction[sel], inner_cap_mps=self.inner_cap_mps[sel],
+                       grade=self.grade[:k].copy(), stop=self.stop[:k + 1].copy(), dwell_s=self.dwell_s[:k + 1].copy(),
+                       profile_distance_m=pd[keep], profile_grade=pg[keep])
+
     def tail(self, from_m: float, speed_mps: float = 0.0) -> tuple[EcoRoad, float]:
         """The road from ``from_m`` on, re-based to 0 (for re-planning), and the exact cut.
 

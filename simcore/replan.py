@@ -19,10 +19,10 @@ so the charge-depletion optimum is an ECMS with one constant factor :math:`s^*`,
 run ends at the floor (Serrao, Onori, Rizzoni 2011). :func:`charge_depletion_factor` finds it by
 bisection on the constant-factor ECMS (no penalty weight) over the rest of the trip: the final
 SOC falls monotonically as :math:`s` falls (cheaper battery energy, more of it used). If even
-:math:`s = 0` (battery energy free) cannot reach the floor, the trip lies within the
-all-electric range, the floor does not bind, and the factor is the free-end one: CO2 parity
-(:func:`simcore.strategies._kernels.co2_parity_equivalence_factor`), the price the CO2
-definition puts on battery energy.
+:math:`s = 0` (battery energy free) cannot reach the floor, the rest lies within the
+all-electric range: the plan then depletes as far as it can, and the factor is the largest
+whose run still ends within 0.005 of that lowest reachable SOC (the price at which the engine is
+not yet worth starting), flagged ``within_all_electric_range``.
 
 References
 ----------
@@ -38,6 +38,10 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from numba import njit
+
+from simcore.problem import step_soc
+from simcore.strategies._kernels import ecms_pick, power_window_w
 
 __all__ = ["ChargeDepletionFactor", "charge_depletion_factor", "soc_reference"]
 
@@ -46,6 +50,8 @@ FACTOR_TOLERANCE = 1e-3
 #: A final SOC this close above the floor counts as reaching it (the strategies keep a 0.002
 #: reserve, and the last standstill drains a little more) [-].
 FLOOR_MARGIN = 0.01
+#: Out of reach of the floor, the target is the lowest final SOC (free battery energy) plus this [-].
+REACHABLE_MARGIN = 0.005
 
 
 def soc_reference(distance_m: Any, *, distance_now_m: float, soc_now: float, trip_distance_m: float,
@@ -84,7 +90,7 @@ class ChargeDepletionFactor:
 
     ``equivalence_factor`` [-]; ``soc_final`` the constant-factor ECMS's final SOC with it;
     ``within_all_electric_range`` True when even free battery energy cannot reach the floor
-    (then the factor is CO2 parity); ``runs`` the ECMS runs the bisection took.
+    (then the factor aims at the lowest reachable SOC); ``runs`` the ECMS runs it took.
     """
 
     equivalence_factor: float
@@ -97,41 +103,80 @@ class ChargeDepletionFactor:
                 "within_all_electric_range": self.within_all_electric_range, "runs": self.runs}
 
 
-def charge_depletion_factor(problem, *, s_max: float = 20.0, tolerance: float = FACTOR_TOLERANCE,
-                            control_step_w: float | None = None) -> ChargeDepletionFactor:
+@njit(cache=True)
+def _ecms_final_soc(pt, fuel, chem, batt, count, kind, dt, k0, soc0, soc_min, soc_max, lam):
+    """Final SOC of constant-factor ECMS (no penalty) from step ``k0`` at ``soc0``: the choice
+    of :mod:`simcore.strategies.ecms` step by step, without the replay."""
+    soc = soc0
+    for k in range(k0, count.shape[0]):
+        j = 0
+        if kind[k] == 2:
+            p_lo, p_hi = power_window_w(pt, soc, dt[k], soc_min, soc_max)
+            j = ecms_pick(fuel[k], chem[k], batt[k], count[k], lam, p_lo, p_hi)
+        soc = step_soc(pt, kind[k], batt[k, j], soc, dt[k], soc_max)
+    return soc
+
+
+def charge_depletion_factor(problem, *, from_step: int = 0, soc_now: float | None = None, s_max: float = 20.0,
+                            tolerance: float = FACTOR_TOLERANCE, soc_margin: float = 0.002) -> ChargeDepletionFactor:
     """The constant factor whose ECMS run ends at the floor (module Notes).
 
     Parameters
     ----------
     problem : simcore.problem.TripProblem
-        The rest of the trip: its cycle, ``soc_init`` (the SOC now) and ``soc_min`` (the floor).
+        The trip: its cycle, candidate table and ``soc_min`` (the floor).
+    from_step : int
+        First step of the rest of the trip (re-planning on the way; 0: the whole trip).
+    soc_now : float [-], optional
+        SOC at ``from_step`` (default the problem's ``soc_init``).
     s_max : float [-]
         Upper end of the search; a trip that cannot be driven down to the floor even at this
         factor gets ``s_max``.
     tolerance : float [-]
         Width of the final bracket.
-    control_step_w : float [W], optional
-        Candidate resolution (default the problem's).
-    """
-    from simcore.strategies import get_strategy
-    from simcore.strategies._kernels import co2_parity_equivalence_factor
+    soc_margin : float [-]
+        Reserve above the floor the ECMS keeps (as the strategies' ``soc_margin``).
 
+    Notes
+    -----
+    The runs choose from the problem's candidate table exactly as
+    :class:`simcore.strategies.ecms.Ecms` with ``penalty=False`` does (same kernels), without
+    replaying the power flows, so a whole bisection costs a few milliseconds once the table
+    exists.
+    """
+    from simcore.strategies._kernels import chemical_power_w, co2_parity_equivalence_factor
+
+    tab = problem.table()
+    veh = problem.vehicle
+    voc = float(np.interp(0.5 * (problem.soc_min + problem.soc_max), veh.ocv_soc, veh.ocv_v))
+    cache = problem.__dict__.setdefault("_derived", {})
+    key = ("replan_chem", tab.control_step_w)
+    if key not in cache:
+        cache[key] = np.ascontiguousarray(chemical_power_w(tab.battery_power_w, voc, veh.r_discharge_ohm,
+                                                           veh.r_charge_ohm))
+    chem = cache[key]
+    soc0 = problem.soc_init if soc_now is None else float(soc_now)
+    k0 = int(from_step)
     target = problem.soc_min + FLOOR_MARGIN
     runs = 0
 
     def final_soc(s: float) -> float:
         nonlocal runs
         runs += 1
-        strat = get_strategy("ecms", equivalence_factor=s, penalty=False, control_step_w=control_step_w)
-        return strat.solve(problem).soc_final
+        return float(_ecms_final_soc(problem.powertrain, tab.fuel_rate_g_s, chem, tab.battery_power_w, tab.count,
+                                     tab.kind, problem.steps.dt_s, k0, soc0, problem.soc_min + soc_margin,
+                                     problem.soc_max, s / veh.fuel_lhv_j_per_g))
 
-    lo_soc = final_soc(0.0)
-    if lo_soc > target:
+    if soc0 <= target:  # at the floor already: charge sustaining from here
         s = co2_parity_equivalence_factor(problem)
-        return ChargeDepletionFactor(float(s), float(final_soc(s)), True, runs)
+        return ChargeDepletionFactor(float(s), soc0, False, runs)
+    lo_soc = final_soc(0.0)
+    within_aer = lo_soc > target
+    if within_aer:  # the floor is out of reach: deplete as far as free battery energy would
+        target = lo_soc + REACHABLE_MARGIN
     hi_soc = final_soc(s_max)
     if hi_soc <= target:
-        return ChargeDepletionFactor(float(s_max), float(hi_soc), False, runs)
+        return ChargeDepletionFactor(float(s_max), float(hi_soc), within_aer, runs)
     lo, hi = 0.0, float(s_max)  # soc_final(lo) <= target < soc_final(hi)
     soc_lo = lo_soc
     while hi - lo > tolerance:
@@ -141,4 +186,4 @@ def charge_depletion_factor(problem, *, s_max: float = 20.0, tolerance: float = 
             lo, soc_lo = mid, soc_mid
         else:
             hi = mid
-    return ChargeDepletionFactor(float(lo), float(soc_lo), False, runs)
+    return ChargeDepletionFactor(float(lo), float(soc_lo), within_aer, runs)

@@ -11,7 +11,7 @@ from starlette.concurrency import run_in_threadpool
 from app.deps import Services, ServicesDep
 from app.problems import ApiProblem
 from app.routes import ERRORS
-from app.schemas import JobOut, PlanOut, PlanRequest, RouteFeature
+from app.schemas import JobOut, PlanOut, PlanRequest, ProgressRequest, RouteFeature
 from app.services.jobs import run_plan
 from app.services.preflight import preflight_plan
 from app.store import new_id
@@ -22,7 +22,7 @@ router = APIRouter(prefix="/v1", responses={k: ERRORS[k] for k in (400, 404, 413
 def plan_links(plan_id: str) -> dict[str, str]:
     base = f"/v1/plans/{plan_id}"
     return {"self": base, "route_geojson": f"{base}/route.geojson", "report": f"{base}/report",
-            "job": f"/v1/jobs/{plan_id}"}
+            "job": f"/v1/jobs/{plan_id}", "progress": f"{base}/progress", "revisions": f"{base}/revisions"}
 
 
 def plan_out(plan_id: str, created_at: float, plan: dict[str, Any]) -> dict[str, Any]:
@@ -151,6 +151,55 @@ async def get_plan(plan_id: str, svc: ServicesDep):
 async def get_plan_route(plan_id: str, svc: ServicesDep):
     _, plan = await load_plan(svc, plan_id)
     return JSONResponse(plan["route"]["geojson"], media_type="application/geo+json")
+
+
+def _replan(svc: Services, plan_id: str, created: float, plan: dict[str, Any], body: ProgressRequest):
+    from app.services.replan import ProgressError, plan_context, progress
+
+    ctx = plan_context(plan_id, plan, created)
+    last = svc.store.last_revision(plan_id)
+    last_m = float((last or {}).get("position", {}).get("distance_m") or 0.0)
+    try:
+        rev = progress(ctx, soc=body.soc, time_s=body.time_s, lat_deg=body.lat_deg, lon_deg=body.lon_deg,
+                       distance_m=body.distance_m, speed_mps=body.speed_mps, last_distance_m=last_m,
+                       horizon_m=body.horizon_m)
+    except ProgressError as exc:
+        raise ApiProblem(422, "invalid-progress", "Progress report does not fit the plan", str(exc)) from None
+    n, now = svc.store.add_revision(plan_id, body.model_dump(mode="json"), rev)
+    return {"plan_id": plan_id, "revision": n, "created_at": now,
+            "links": {"self": f"/v1/plans/{plan_id}/revisions/{n}", "plan": f"/v1/plans/{plan_id}",
+                      "revisions": f"/v1/plans/{plan_id}/revisions"}, **rev}
+
+
+@router.post("/plans/{plan_id}/progress", tags=["plans"], status_code=201,
+             summary="Report the vehicle's position, SOC and time; get the plan for the rest of the trip")
+async def post_progress(plan_id: str, body: ProgressRequest, svc: ServicesDep, response: Response):
+    """The rest of the route from the snapped position (re-routed when off the route), the SOC
+    reference from the current SOC to the floor (thesis eq. 4.6), the equivalence factor of the
+    charge-depletion plan for the rest, and the eco velocity ahead; stored as the plan's next
+    revision (`GET /v1/plans/{id}/revisions`)."""
+    created, plan = await load_plan(svc, plan_id)
+    out = await run_in_threadpool(_replan, svc, plan_id, created, plan, body)
+    response.headers["Location"] = out["links"]["self"]
+    return out
+
+
+@router.get("/plans/{plan_id}/revisions", tags=["plans"], summary="Every re-plan of a plan, oldest first")
+async def get_revisions(plan_id: str, svc: ServicesDep):
+    await load_plan(svc, plan_id)
+    revs = await run_in_threadpool(svc.store.list_revisions, plan_id)
+    return {"plan_id": plan_id, "count": len(revs), "revisions": revs}
+
+
+@router.get("/plans/{plan_id}/revisions/{revision}", tags=["plans"], summary="One re-plan of a plan")
+async def get_revision(plan_id: str, revision: int, svc: ServicesDep):
+    await load_plan(svc, plan_id)
+    revs = await run_in_threadpool(svc.store.list_revisions, plan_id)
+    for r in revs:
+        if r["revision"] == revision:
+            return {"plan_id": plan_id, **r}
+    raise ApiProblem(404, "unknown-revision", "Unknown revision",
+                     f"plan {plan_id!r} has {len(revs)} revision(s); no revision {revision}")
 
 
 @router.get("/jobs/{job_id}", tags=["jobs"], response_model=JobOut, summary="Status of a background plan")

@@ -127,8 +127,9 @@ def eco_section(prof: dict[str, Any], *, cycle, problem, vehicle, time_slack: fl
             f"{max(eco.min_time_s / float(cycle.duration_s) - 1, 0) + 0.005:.3f} gives a budget it meets"),
         "time_price_g_per_s": eco.time_price_g_per_s,
         "equivalence_factor": cd.equivalence_factor,
-        "equivalence_factor_source": ("CO2 parity: the trip lies within the all-electric range, the floor does "
-                                      "not bind" if cd.within_all_electric_range else
+        "equivalence_factor_source": ("all-electric range: the floor is out of reach; the largest factor whose "
+                                      "ECMS run still depletes as far as free battery energy would"
+                                      if cd.within_all_electric_range else
                                       "charge-depletion plan: the constant factor whose ECMS run ends at the floor"),
         "within_all_electric_range": cd.within_all_electric_range,
         "mandatory_stops": int(stops.size),
