@@ -571,7 +571,8 @@ def eco_velocity(road: EcoRoad, vehicle: Vehicle, *, equivalence_factor: float,
                  kinetic_step_j_per_kg: float = KINETIC_STEP_J_PER_KG, control_step_w: float = 1000.0,
                  soc_min: float | None = None, soc_max: float | None = None,
                  if_infeasible: str = "raise", start_speed_mps: float = 0.0,
-                 end_speed_mps: float | None = None, name: str = "eco") -> EcoVelocity:
+                 end_speed_mps: float | None = None, price_tolerance: float = 1e-4,
+                 name: str = "eco") -> EcoVelocity:
     """The CO2-optimal velocity on ``road`` within ``time_budget_s`` (see module docstring).
 
     Parameters
@@ -596,6 +597,9 @@ def eco_velocity(road: EcoRoad, vehicle: Vehicle, *, equivalence_factor: float,
     start_speed_mps, end_speed_mps : float [m/s]
         Speed at the first and the last node when the road does not start or end with a stop
         (a re-plan from a moving vehicle, a horizon joined to a plan); the nearest state is used.
+    price_tolerance : float [-]
+        Relative width at which the bisection on the time price stops (the profile returned
+        always meets the budget; a wider bracket may leave a little more time unused).
     if_infeasible : {"raise", "fastest"}
         When even the fastest profile on the grid arrives after ``time_budget_s``: raise
         :class:`TimeBudgetError` (default), or return the fastest profile with
@@ -660,7 +664,7 @@ def eco_velocity(road: EcoRoad, vehicle: Vehicle, *, equivalence_factor: float,
         if hi_sol is None:
             hi_mu, hi_sol = MIN_TIME_PRICE_G_PER_S, fast
         for _ in range(40):
-            if hi_mu - lo_mu <= 1e-4 * hi_mu:
+            if hi_mu - lo_mu <= price_tolerance * hi_mu:
                 break
             mid = 0.5 * (lo_mu + hi_mu)
             cand = solve(mid)

@@ -152,8 +152,8 @@ def _poly_to_road_m(ctx: PlanContext, d_poly: float) -> float:
 
 def _rest_geojson(ctx: PlanContext, d_poly: float, lat_s: float, lon_s: float) -> dict[str, Any]:
     k = int(np.searchsorted(ctx.poly_m, d_poly, side="right"))
-    coords = [[round(lon_s, 7), round(lat_s, 7)]] + [[round(float(x), 7), round(float(y), 7)]
-                                                      for x, y in zip(ctx.lon_deg[k:], ctx.lat_deg[k:], strict=True)]
+    coords = [[round(lon_s, 7), round(lat_s, 7)]] + np.round(
+        np.column_stack((ctx.lon_deg[k:], ctx.lat_deg[k:])), 7).tolist()
     return {"type": "Feature", "geometry": {"type": "LineString", "coordinates": coords},
             "properties": {"length_m": float(ctx.poly_m[-1] - d_poly), "rerouted": False}}
 
@@ -199,7 +199,7 @@ def progress(ctx: PlanContext, *, soc: float, time_s: float | None, lat_deg: flo
     k_step = int(np.clip(np.searchsorted(pr.steps.distance_end_m, d_road * pr.trip_distance_m / trip_m), 0,
                          pr.steps.dt_s.size - 1))
     t = time.perf_counter()
-    cd = charge_depletion_factor(pr, from_step=k_step, soc_now=soc, tolerance=0.005)
+    cd = charge_depletion_factor(pr, from_step=k_step, soc_now=soc, tolerance=0.01)
     timings["equivalence_factor"] = time.perf_counter() - t
     ref_d = np.linspace(d_road, trip_m, 51)
     ref = soc_reference(ref_d, distance_now_m=d_road, soc_now=soc, trip_distance_m=trip_m, soc_final=pr.soc_min)
@@ -218,7 +218,7 @@ def progress(ctx: PlanContext, *, soc: float, time_s: float | None, lat_deg: flo
     eco = eco_velocity(ahead, ctx.vehicle, equivalence_factor=cd.equivalence_factor,
                        time_budget_s=max(budget, 1.0), driver=ctx.opts.driver, soc_min=pr.soc_min,
                        soc_max=pr.soc_max, if_infeasible="fastest", start_speed_mps=v_now,
-                       end_speed_mps=v_plan_end, name="eco ahead")
+                       end_speed_mps=v_plan_end, price_tolerance=0.02, name="eco ahead")
     timings["eco_velocity"] = time.perf_counter() - t
     timings["total"] = time.perf_counter() - t0
     return {
@@ -239,9 +239,9 @@ def progress(ctx: PlanContext, *, soc: float, time_s: float | None, lat_deg: flo
 
 
 def _eco_json(eco, offset_m: float) -> dict[str, Any]:
-    return {"distance_m": [round(float(x) + offset_m, 1) for x in eco.sample_distance_m],
-            "time_s": [round(float(x), 1) for x in eco.cycle.time_s],
-            "speed_mps": [round(float(x), 3) for x in eco.cycle.speed_mps],
+    return {"distance_m": np.round(eco.sample_distance_m + offset_m, 1).tolist(),
+            "time_s": np.round(eco.cycle.time_s, 1).tolist(),
+            "speed_mps": np.round(eco.cycle.speed_mps, 3).tolist(),
             "trip_time_s": eco.trip_time_s, "time_budget_s": eco.time_budget_s,
             "time_budget_met": eco.time_budget_met, "equivalence_factor": eco.equivalence_factor}
 
