@@ -27,7 +27,7 @@ def register(subparsers: Any) -> None:
                    help="time since the trip started [s] (default: on the plan's eco schedule)")
     p.add_argument("--speed-mps", type=float, default=None, help="speed now [m/s] (default: the plan's eco speed)")
     p.add_argument("--horizon-m", type=float, default=5000.0, help="re-plan the eco velocity this far ahead [m]")
-    p.add_argument("--store", default=None, metavar="PATH", help="SQLite store (default PHEV_STORE_PATH / data dir)")
+    p.add_argument("--store", default=None, metavar="PATH", help="SQLite store file (default PHEV_DATABASE_URL or PHEV_STORE_PATH)")
     p.add_argument("--json", action="store_true", help="print the whole revision as JSON")
     p.set_defaults(func=run)
 
@@ -42,10 +42,10 @@ def run(args: argparse.Namespace) -> int:
     from app.store import Store
 
     settings = Settings() if args.store is None else Settings(store_path=args.store)
-    store = Store(settings.store_file)
+    store = Store(settings.store_target)
     stored = store.get_plan(args.plan_id)
     if stored is None:
-        raise ReplanError(f"no plan with id {args.plan_id!r} in {settings.store_file}; create one with POST /v1/plans")
+        raise ReplanError(f"no plan with id {args.plan_id!r} in {settings.store_target}; create one with POST /v1/plans")
     if not 0 <= args.soc <= 1:
         raise ReplanError(f"--soc must lie in [0, 1], got {args.soc}")
     created, plan = stored
