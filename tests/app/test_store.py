@@ -123,7 +123,7 @@ def test_schema_matches_the_migrations(store):
 
     from app.store.tables import metadata
 
-    assert store.revision() == "0002"
+    assert store.revision() == "0003"  # head: 0003 adds revisions
     with store.engine.connect() as conn:
         diff = compare_metadata(MigrationContext.configure(conn), metadata)
     assert diff == []
@@ -146,7 +146,7 @@ def test_a_store_of_the_first_release_is_migrated_in_place(tmp_path):
         db.execute("INSERT INTO plans VALUES ('old', 1700000000.5, '{}', ?)", (json.dumps(PLAN),))
         db.execute("INSERT INTO jobs VALUES ('run', 'plan', 'running', 'strategy dp', 0.5, 1, 2, '{}', NULL, NULL)")
     s = Store(path)
-    assert s.revision() == "0002"
+    assert s.revision() == "0003"
     assert s.get_plan("old") == (1700000000.5, PLAN)
     assert s.recover_expired(1) == (0, 1)  # a job the old server left running reads interrupted
     assert s.get_job("run")["error"]["type"].endswith("job-interrupted")
