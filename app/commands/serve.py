@@ -14,11 +14,32 @@ def register(subparsers: Any) -> None:
     p.add_argument("--host", default=None, help="address to bind (default PHEV_HOST or 127.0.0.1)")
     p.add_argument("--port", type=int, default=None, help="port (default PHEV_PORT or 8000)")
     p.add_argument("--log-level", default="info", choices=["critical", "error", "warning", "info", "debug"])
+    p.add_argument("--new-api-key", metavar="ID", default=None,
+                   help="print a new random API key for ID and its PHEV_API_KEYS entry (the key's SHA-256), "
+                   "then exit; the server keeps only the entry")
     p.set_defaults(func=run)
+
+
+def new_api_key(key_id: str) -> int:
+    import re
+    import sys
+
+    from app.security import key_hash, new_key
+
+    if not re.fullmatch(r"[A-Za-z0-9_.-]{1,64}", key_id):
+        print("error: an API key id is 1-64 letters, digits, '_', '.' or '-'", file=sys.stderr)
+        return 2
+    key = new_key()
+    print(f"key (give it to the client; it is not stored): {key}")
+    print(f"entry (add it to PHEV_API_KEYS, comma-separated): {key_id}:{key_hash(key)}")
+    return 0
 
 
 def run(args: argparse.Namespace) -> int:
     import sys
+
+    if args.new_api_key is not None:
+        return new_api_key(args.new_api_key)
 
     import uvicorn
 

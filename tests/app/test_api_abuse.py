@@ -554,3 +554,19 @@ def test_a_trip_of_a_few_metres_is_planned(client):
     r = client.post("/v1/plans", json=SHORT_PLAN | {"destination": dest, "strategies": ["ev_cs"]})
     assert r.status_code == 201, r.text[:500]
     assert 1 < r.json()["route"]["length_m"] < 20
+
+
+def test_new_api_key_prints_a_key_whose_hash_is_the_entry(capsys):
+    import hashlib
+
+    from app.cli import main
+    from app.settings import Settings
+
+    assert main(["serve", "--new-api-key", "carol"]) == 0
+    out = capsys.readouterr().out.splitlines()
+    key = out[0].rsplit(" ", 1)[1]
+    entry = out[1].rsplit(" ", 1)[1]
+    assert entry == "carol:" + hashlib.sha256(key.encode()).hexdigest() and len(key) >= 40
+    assert Settings(api_keys=[entry]).api_keys == [entry]  # the settings take it as it is
+    with pytest.raises(ValueError, match="SHA256HEX"):
+        Settings(api_keys=[f"carol:{key}"])  # a key itself is refused: only its hash is stored
