@@ -12,8 +12,9 @@ ENV PYTHONDONTWRITEBYTECODE=1 \
     PHEV_DATA_DIR=/data \
     NUMBA_CACHE_DIR=/tmp/numba-cache
 
-# The API image installs no extra; the Dask scheduler/workers of compose.yaml build this file
-# with EXTRAS="[sweep]" (dask[distributed], pyarrow, pyyaml) as a second image.
+# Built alone, the image installs no extra: one API container with the SQLite store in /data.
+# compose.yaml builds it with EXTRAS="[sweep,postgres]" (Dask, psycopg) as the one image of the
+# API replicas, the Dask scheduler and the Dask workers (docs/DEPLOY.md).
 ARG EXTRAS=""
 WORKDIR /app
 # The bundled data (road graphs, DEMs, cycles, vehicles) is package data of gis/ and simcore/.

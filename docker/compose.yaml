@@ -1,36 +1,78 @@
-# docker compose -f docker/compose.yaml up --build
-# The API with a named volume for the plan store (/data/plans.sqlite: back it up by copying).
-services:
-  api:
-    build:
-      context: ..
-      dockerfile: docker/Dockerfile
-    image: phev-planner:latest
-    ports:
-      - "127.0.0.1:8000:8000"
-    environment:
-      PHEV_WORKERS: "2"
-      PHEV_STORE_PATH: /data/plans.sqlite
-      # PHEV_DP_MAX_CELLS: "400000000"   # see docs/API.md for every setting
-    volumes:
-      - plan-store:/data
-    restart: unless-stopped
+# The scale-out deployment on one machine (docs/DEPLOY.md says how to spread it over many):
+#   echo "PHEV_DB_PASSWORD=$(openssl rand -hex 16)" > docker/.env
+#   docker compose -f docker/compose.yaml up -d --build
+#   curl -s localhost:8000/readyz
+#
+#   proxy (nginx: timeouts, body limit, problem+json errors)  ->  api x2 (uvicorn replicas)
+#   api  ->  postgres (plans and jobs; jobs claimed with row locks, leased, heartbeats)
+#   api  ->  dask-scheduler  ->  dask-worker x2 (plan jobs; progress written to postgres)
+#
+# One image for the API, the scheduler and the workers (the Dockerfile with the sweep and
+# postgres extras), so the Dask client and cluster run the same code and library versions.
+# Scale with: docker compose -f docker/compose.yaml up -d --scale api=3 --scale dask-worker=4
+# A single container with the SQLite store needs none of this: see the Dockerfile's header.
+name: phev-planner
 
-  # --- Dask (issue 7): a scheduler and workers for `phev-planner sweep` / `reproduce` -------
-  # Started only with the "dask" profile:
-  #   docker compose -f docker/compose.yaml --profile dask up -d --scale dask-worker=4
-  #   phev-planner sweep --scheduler tcp://127.0.0.1:8786 --kp 0.5,1,2,4 --cycle udds,hwfet --out /tmp/sweep
-  # Scheduler and workers share one image: the API's Dockerfile built with the "sweep" extra
-  # (Dask, pyarrow), so they run the same code as the client; the API image stays without it.
-  # Ports are published on the host's loopback only; the dashboard stays off.
-  dask-scheduler:
+x-image: &image
+  image: phev-planner-cluster:latest
+  restart: unless-stopped
+
+services:
+  proxy:
+    image: nginx:1.27-alpine
+    restart: unless-stopped
+    depends_on:
+      - api
+    volumes:
+      - ./nginx.conf:/etc/nginx/nginx.conf:ro
+    ports:
+      - "127.0.0.1:8000:8080"   # loopback; put TLS in front (docs/DEPLOY.md) before opening it
+
+  api:
+    <<: *image
     build:
       context: ..
       dockerfile: docker/Dockerfile
       args:
-        EXTRAS: "[sweep]"
-    image: phev-planner-sweep:latest
-    profiles: ["dask"]
+        EXTRAS: "[sweep,postgres]"
+    environment:
+      PHEV_DATABASE_URL: "postgresql://phev:${PHEV_DB_PASSWORD:?set PHEV_DB_PASSWORD in docker/.env}@postgres:5432/phev"
+      PHEV_DATABASE_POOL_SIZE: "5"
+      PHEV_EXECUTOR: dask
+      PHEV_DASK_SCHEDULER: tcp://dask-scheduler:8786
+      PHEV_MAX_PENDING: "32"
+      PHEV_JOB_LEASE_S: "30"
+      PHEV_JOB_MAX_ATTEMPTS: "2"
+      # PHEV_PLAN_RETENTION_DAYS: "90"   # default: keep every plan; docs/API.md lists every setting
+    expose:
+      - "8000"
+    depends_on:
+      postgres:
+        condition: service_healthy
+      dask-scheduler:
+        condition: service_healthy
+    deploy:
+      replicas: 2
+
+  postgres:
+    image: postgres:15
+    restart: unless-stopped
+    environment:
+      POSTGRES_USER: phev
+      POSTGRES_DB: phev
+      POSTGRES_PASSWORD: "${PHEV_DB_PASSWORD:?set PHEV_DB_PASSWORD in docker/.env}"
+    command: ["postgres", "-c", "max_connections=100"]
+    volumes:
+      - pg-data:/var/lib/postgresql/data
+    healthcheck:
+      test: ["CMD", "pg_isready", "-U", "phev", "-d", "phev"]
+      interval: 5s
+      timeout: 3s
+      retries: 10
+
+  # Also the cluster for `phev-planner sweep --scheduler tcp://127.0.0.1:8786` from the host.
+  dask-scheduler:
+    <<: *image
     command: ["dask", "scheduler", "--host", "0.0.0.0", "--port", "8786", "--no-dashboard"]
     ports:
       - "127.0.0.1:8786:8786"
@@ -41,8 +83,7 @@ services:
       retries: 5
 
   dask-worker:
-    image: phev-planner-sweep:latest
-    profiles: ["dask"]
+    <<: *image
     depends_on:
       dask-scheduler:
         condition: service_healthy
@@ -51,8 +92,9 @@ services:
               "--memory-limit", "4GiB", "--no-dashboard"]
     environment:
       NUMBA_CACHE_DIR: /tmp/numba-cache
+      NUMBA_NUM_THREADS: "1"
     deploy:
       replicas: 2
 
 volumes:
-  plan-store:
+  pg-data:

@@ -313,3 +313,27 @@ def test_retention_setting_deletes_old_plans_at_start(tmp_path):
     with _app(tmp_path, plan_retention_days=1) as c:
         assert c.get(f"/v1/plans/{old}").status_code == 404
         assert c.get(f"/v1/plans/{recent}").status_code == 200
+
+
+def test_replicas_starting_together_migrate_once(postgres_url):
+    """Four stores open one fresh PostgreSQL database at the same moment (the advisory lock)."""
+    errors: list[BaseException] = []
+    barrier = threading.Barrier(4)
+
+    def open_store() -> None:
+        barrier.wait()
+        try:
+            Store(postgres_url).close()
+        except BaseException as exc:  # noqa: BLE001
+            errors.append(exc)
+
+    threads = [threading.Thread(target=open_store) for _ in range(4)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join(60)
+    assert not any(t.is_alive() for t in threads), "migrations deadlocked"  # what they do without the lock
+    assert errors == []
+    s = Store(postgres_url)
+    assert s.revision() == "0002"
+    s.close()
