@@ -89,6 +89,23 @@ def _extra_schemas(app: FastAPI) -> None:
     app.openapi = openapi  # type: ignore[method-assign]
 
 
+class _JobEvents:
+    """``phev_job_events_total{event}``: the runner's job lifecycle counts, read at scrape time."""
+
+    def __init__(self, runner: JobRunner) -> None:
+        self.runner = runner
+
+    def collect(self):
+        from prometheus_client.core import CounterMetricFamily
+
+        fam = CounterMetricFamily("phev_job_events", "Job events on this server: claimed from the queue, "
+                                  "requeued or interrupted after an owner's lease expired, crashed workers, "
+                                  "plans purged by retention.", labels=["event"])
+        for event, n in sorted(self.runner.counts.items()):
+            fam.add_metric([event], n)
+        yield fam
+
+
 def create_app(settings: Settings | None = None) -> FastAPI:
     """The application, configured by ``settings`` (default: from the environment)."""
     settings = settings or get_settings()
@@ -97,6 +114,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     services = Services(settings=settings, store=store, runner=JobRunner(settings, store), metrics=metrics)
     metrics.gauge("phev_jobs_pending", "Plans and simulations queued or running.", lambda: services.runner.pending)
     metrics.gauge("phev_ready", "1 when the service is ready.", lambda: 1.0 if services.ready else 0.0)
+    metrics.registry.register(_JobEvents(services.runner))
 
     @asynccontextmanager
     async def lifespan(app: FastAPI):

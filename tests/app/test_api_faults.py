@@ -89,6 +89,7 @@ def test_one_worker_crash_fails_only_its_job(tmp_path):
             failed = wait_for(lambda: (j := job(c, victim))["status"] == "failed" and j, "the crashed job")
             assert failed["error"]["type"].endswith("worker-crashed")
             assert job(c, healthy)["status"] == "running"
+            assert 'phev_job_events_total{event="crashed"} 1.0' in c.get("/metrics").text
             hold.unlink()
             for i in (healthy, queued):
                 done = wait_for(lambda i=i: (j := job(c, i))["status"] in ("succeeded", "failed") and j, i)
