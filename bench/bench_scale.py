@@ -168,7 +168,10 @@ def render(args, a: dict, b: dict) -> str:
              "|---|---|---|---|---|---|---|---|"]
     for name, n, err, rate, per_core, p50, p95, cpu_pp, _ in rows:
         lines.append(f"| {name} | {n} | {err} | {rate:.2f} | {per_core:.2f} | {p50:.2f} s | {p95:.2f} s | {cpu_pp:.3f} |")
-    lines += ["", f"Throughput ratio, scale-out / embedded: **{ratio:.2f}**.", "",
+    cost = rows[1][7] / rows[0][7] if rows[0][7] else float("nan")
+    lines += ["", f"Throughput ratio, scale-out / embedded: **{ratio:.2f}**; CPU per plan ratio: **{cost:.2f}**. "
+              "Throughput here is bounded by what the other work on the machine left free (compare the CPU "
+              "seconds per plan with plans/s per core); CPU per plan is the steadier number.", "",
               "CPU seconds per plan by role:", "", "| set-up | " + " | ".join(("api", "workers", "database",
                                                                             "scheduler")) + " |", "|---|---|---|---|---|"]
     for name, *_, per_plan in rows:
