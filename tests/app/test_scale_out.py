@@ -119,7 +119,7 @@ def test_plan_jobs_on_a_dask_cluster_report_progress(postgres_server, tmp_path):
     hold = tmp_path / "hold"
     url = postgres_server.create_database("dask")
     server = LiveServer(tmp_path / "unused.sqlite", PHEV_DATABASE_URL=url, PHEV_EXECUTOR="dask",
-                        PHEV_DASK_SCHEDULER=cluster.address, PHEV_TEST_HOLD_FILE=str(hold))
+                        PHEV_DASK_SCHEDULER=cluster.address, PHEV_TEST_HOLD_FILE=str(hold), PHEV_WARMUP="false")
     store = Store(url)
     try:
         server.start()
