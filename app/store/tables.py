@@ -40,3 +40,13 @@ jobs = Table(
     Column("worker", String(200)),  # where the current attempt runs (pid@host or a Dask worker)
     Index("ix_jobs_status_created", "status", "created_at"),
 )
+
+# re-plans of a plan from the vehicle's progress (POST /v1/plans/{id}/progress), 1, 2, ...
+revisions = Table(
+    "revisions", metadata,
+    Column("plan_id", String(64), primary_key=True),
+    Column("revision", Integer, primary_key=True),
+    Column("created_at", Float, nullable=False),
+    Column("request_json", Text, nullable=False),
+    Column("revision_json", Text, nullable=False),
+)
