@@ -30,6 +30,18 @@ def store(request, tmp_path):
     s.close()
 
 
+def head() -> str:
+    """The newest revision among the migration scripts (read by Alembic from the files)."""
+    from alembic.config import Config
+    from alembic.script import ScriptDirectory
+
+    from app.store import MIGRATIONS
+
+    cfg = Config()
+    cfg.set_main_option("script_location", str(MIGRATIONS))
+    return ScriptDirectory.from_config(cfg).get_current_head()
+
+
 PLAN = {"route": {"length_m": 4901.25, "geojson": {"type": "Feature", "coordinates": [[-83.04, 39.9981]]}},
         "strategies": {"dp": {"co2_g_per_mi": 174.31234567890123, "soc": [0.9, 0.312]}}, "note": "é ✓"}
 
@@ -123,7 +135,7 @@ def test_schema_matches_the_migrations(store):
 
     from app.store.tables import metadata
 
-    assert store.revision() == "0003"  # head: 0003 adds revisions
+    assert store.revision() == head()
     with store.engine.connect() as conn:
         diff = compare_metadata(MigrationContext.configure(conn), metadata)
     assert diff == []
@@ -146,7 +158,7 @@ def test_a_store_of_the_first_release_is_migrated_in_place(tmp_path):
         db.execute("INSERT INTO plans VALUES ('old', 1700000000.5, '{}', ?)", (json.dumps(PLAN),))
         db.execute("INSERT INTO jobs VALUES ('run', 'plan', 'running', 'strategy dp', 0.5, 1, 2, '{}', NULL, NULL)")
     s = Store(path)
-    assert s.revision() == "0003"
+    assert s.revision() == head()
     assert s.get_plan("old") == (1700000000.5, PLAN)
     assert s.recover_expired(1) == (0, 1)  # a job the old server left running reads interrupted
     assert s.get_job("run")["error"]["type"].endswith("job-interrupted")
@@ -335,5 +347,5 @@ def test_replicas_starting_together_migrate_once(postgres_url):
     assert not any(t.is_alive() for t in threads), "migrations deadlocked"  # what they do without the lock
     assert errors == []
     s = Store(postgres_url)
-    assert s.revision() == "0002"
+    assert s.revision() == head()
     s.close()
