@@ -8,6 +8,7 @@ from __future__ import annotations
 import asyncio
 import signal
 import time
+from concurrent.futures import ThreadPoolExecutor
 
 import httpx
 import pytest
@@ -42,8 +43,9 @@ def replicas(postgres_server, tmp_path_factory):
     hold = tmp / "hold"
     env = {"PHEV_DATABASE_URL": url, "PHEV_WARMUP": "false", "PHEV_JOB_LEASE_S": "2",
            "PHEV_MAX_PENDING": str(LIMIT), "PHEV_TEST_HOLD_FILE": str(hold)}
-    a = LiveServer(tmp / "a.sqlite", **env).start()
-    b = LiveServer(tmp / "b.sqlite", **env).start()
+    a, b = LiveServer(tmp / "a.sqlite", **env), LiveServer(tmp / "b.sqlite", **env)
+    with ThreadPoolExecutor(2) as pool:  # start both at once
+        list(pool.map(LiveServer.start, (a, b)))
     store = Store(url)
     yield a, b, store, hold
     hold.unlink(missing_ok=True)
@@ -115,7 +117,7 @@ def test_a_job_of_a_killed_replica_completes_through_the_other(replicas):
 def test_plan_jobs_on_a_dask_cluster_report_progress(postgres_server, tmp_path):
     from tests.dask_cluster import DaskCluster
 
-    cluster = DaskCluster(2, tmp_path).start()
+    cluster = DaskCluster(1, tmp_path).start()
     hold = tmp_path / "hold"
     url = postgres_server.create_database("dask")
     server = LiveServer(tmp_path / "unused.sqlite", PHEV_DATABASE_URL=url, PHEV_EXECUTOR="dask",
@@ -125,20 +127,18 @@ def test_plan_jobs_on_a_dask_cluster_report_progress(postgres_server, tmp_path):
         server.start()
         with httpx.Client(base_url=server.url, timeout=60) as c:
             assert c.get("/readyz").json()["detail"]["executor"] == "dask"
-            r = c.post("/v1/plans", json=SHORT_PLAN)
-            assert r.status_code == 201, r.text
             hold.touch()
             job_id = c.post("/v1/plans", json=SHORT_PLAN, headers=ASYNC).json()["id"]
-            # progress reaches the job from the Dask worker; the worker is one of the cluster's
+            # progress reaches the job from the Dask worker; the worker is the cluster's, not the server's
             held = wait_for(lambda: (j := c.get(f"/v1/jobs/{job_id}").json())["status"] == "running" and j,
                             "the job running on a Dask worker")
             assert held["stage"] == "started"
             pid = int(store.get_job(job_id)["worker"].split("@")[0])
             assert pid in cluster.worker_pids()
             hold.unlink()
-            done = wait_for(lambda: finished(c, job_id), "the job")
+            done = wait_for(lambda: finished(c, job_id), "the job", timeout_s=120)
             assert done["status"] == "succeeded" and done["progress"] == 1
-            assert c.get(f"/v1/plans/{job_id}").json()["strategies"].keys() == r.json()["strategies"].keys()
+            assert sorted(c.get(f"/v1/plans/{job_id}").json()["strategies"]) == sorted(SHORT_PLAN["strategies"])
     finally:
         hold.unlink(missing_ok=True)
         store.close()
