@@ -20,7 +20,7 @@ class Services:
     runner: JobRunner
     metrics: Metrics
     catalogue: dict[str, Any] = field(default_factory=dict)
-    svg_cache: dict[tuple[str, str], str] = field(default_factory=dict)
+    svg_cache: dict[tuple[str, ...], str] = field(default_factory=dict)
     ready: bool = False
 
 

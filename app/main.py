@@ -3,7 +3,9 @@
 The lifespan opens the plan store (unfinished jobs from a previous run are marked failed),
 loads the bundled regions, DEMs and vehicles once, starts the worker pool and warms the numba
 kernels, so the first request is as fast as the others. ``/docs`` and ``/redoc`` are served
-from the assets of the ``fastapi-offline`` package: they work with no internet.
+from the assets of the ``fastapi-offline`` package (``/redoc`` by :mod:`app.routes.pages`,
+with its logo local): they work with no internet. ``/`` is the plan page; ``/static`` holds
+its stylesheet, script and the vendored map library.
 """
 
 from __future__ import annotations
@@ -126,16 +128,21 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             {"name": "reports", "description": "HTML report pages and SVG charts"},
             {"name": "health", "description": "Liveness, readiness and metrics"},
         ],
-        swagger_ui_parameters={"tryItOutEnabled": False, "displayRequestDuration": True},
+        swagger_ui_parameters={"tryItOutEnabled": False, "displayRequestDuration": True,
+                               "validatorUrl": None},  # no badge from validator.swagger.io
+        redoc_url=None,  # app.routes.pages serves /redoc with no remote logo
     )
     app.state.services = services
     problems.install(app)
     _extra_schemas(app)
 
+    from fastapi.staticfiles import StaticFiles
+
     from app.middleware import LimitsAndMetrics
-    from app.routes import catalogue, elevation, health, plans, reports, routes, simulations
+    from app.routes import catalogue, elevation, health, pages, plans, reports, routes, simulations
 
     app.add_middleware(LimitsAndMetrics, metrics=metrics, max_body_bytes=settings.max_body_bytes)
-    for module in (plans, simulations, routes, elevation, catalogue, reports, health):
+    for module in (plans, simulations, routes, elevation, catalogue, reports, health, pages):
         app.include_router(module.router)
+    app.mount("/static", StaticFiles(directory=pages.STATIC), name="static")
     return app

@@ -165,12 +165,17 @@ class ProblemModel(BaseModel):
 
 
 class Links(BaseModel):
+    """Related resources (paths on this server)."""
+
     model_config = ConfigDict(extra="allow")
     self: str
-    plan: str | None = None
-    route_geojson: str | None = None
-    report: str | None = None
-    job: str | None = None
+    plan: str | None = Field(None, description="the plan (a job: once it succeeded)")
+    report: str | None = Field(None, description="the HTML report")
+    route: str | None = Field(None, description="the route as GeoJSON")
+    route_geojson: str | None = Field(None, description="the same as `route` (kept for older clients)")
+    trace: str | None = Field(None, description="per-step CSV of the first strategy")
+    traces: dict[str, str] | None = Field(None, description="per-step CSV of each strategy")
+    job: str | None = Field(None, description="the job that computes (computed) the plan")
 
 
 class StrategySummary(BaseModel):
@@ -195,7 +200,8 @@ class PlanOut(BaseModel):
 
     model_config = ConfigDict(extra="allow")
     id: str
-    created_at: float = Field(description="when the plan was stored [s since the Unix epoch]")
+    created_at: str = Field(description="when the plan was stored (ISO 8601, UTC)",
+                            examples=["2026-12-14T23:40:00.000Z"], json_schema_extra={"format": "date-time"})
     links: Links
     origin: dict[str, float]
     destination: dict[str, float]
@@ -210,6 +216,30 @@ class PlanOut(BaseModel):
     attribution: str
 
 
+class PlanListItem(BaseModel):
+    """A stored plan in a listing: what was asked, and links to the rest."""
+
+    id: str
+    created_at: str = Field(description="ISO 8601, UTC", json_schema_extra={"format": "date-time"})
+    region: str | None
+    origin: dict[str, float] | None
+    destination: dict[str, float] | None
+    via: list[dict[str, float]]
+    strategies: list[str]
+    round_trips: int | None
+    distance_m: float | None
+    duration_s: float | None
+    links: Links
+
+
+class PlanList(BaseModel):
+    """One page of plans, newest first; follow `links.next` for the next page."""
+
+    items: list[PlanListItem]
+    next_cursor: str | None = Field(description="pass as `cursor` for the next page; null on the last page")
+    links: dict[str, str]
+
+
 class JobOut(BaseModel):
     """A plan computed in the background."""
 
@@ -218,8 +248,8 @@ class JobOut(BaseModel):
     status: Literal["queued", "running", "succeeded", "failed"]
     stage: str = Field(description="the planner stage running now (route, profile, velocity, strategy <name>, done)")
     progress: float = Field(ge=0, le=1, description="fraction of the stages done [-]")
-    created_at: float
-    updated_at: float
+    created_at: str = Field(description="ISO 8601, UTC", json_schema_extra={"format": "date-time"})
+    updated_at: str = Field(description="ISO 8601, UTC", json_schema_extra={"format": "date-time"})
     error: ProblemModel | None = None
     links: Links
 

@@ -82,6 +82,28 @@ class Store:
             row = db.execute("SELECT created_at, plan_json FROM plans WHERE id = ?", (plan_id,)).fetchone()
         return None if row is None else (row["created_at"], json.loads(row["plan_json"]))
 
+    def list_plans(self, limit: int, before: tuple[float, str] | None = None,
+                   region: str | None = None) -> list[dict[str, Any]]:
+        """Plans newest first (``created_at``, then ``id``, descending), at most ``limit``,
+        strictly after the ``before`` = ``(created_at, id)`` position (keyset paging), of one
+        region or all. Each item: id, created_at, the request, and the trip's distance and
+        duration (read from the stored plan by SQLite's JSON functions)."""
+        where, args = [], []
+        if before is not None:
+            where.append("(created_at < ? OR (created_at = ? AND id < ?))")
+            args += [before[0], before[0], before[1]]
+        if region is not None:
+            where.append("json_extract(request_json, '$.region') = ?")
+            args.append(region)
+        sql = ("SELECT id, created_at, request_json, json_extract(plan_json, '$.trip.distance_m') AS distance_m, "
+               "json_extract(plan_json, '$.trip.duration_s') AS duration_s FROM plans"
+               + (" WHERE " + " AND ".join(where) if where else "")
+               + " ORDER BY created_at DESC, id DESC LIMIT ?")
+        with self._db() as db:
+            rows = db.execute(sql, (*args, int(limit))).fetchall()
+        return [{"id": r["id"], "created_at": r["created_at"], "request": json.loads(r["request_json"]),
+                 "distance_m": r["distance_m"], "duration_s": r["duration_s"]} for r in rows]
+
     def count_plans(self) -> int:
         with self._db() as db:
             return int(db.execute("SELECT count(*) FROM plans").fetchone()[0])

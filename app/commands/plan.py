@@ -89,6 +89,7 @@ def run(args: argparse.Namespace) -> int:
             print(f"[{frac:4.0%}] {stage}", file=sys.stderr, flush=True)
 
     result = plan(origin, dest, opts, progress=progress)
+    result.pop("traces", None)  # the compact per-step store of the API's trace.csv
     if args.json:
         print(json.dumps(result))
     else:

@@ -1,41 +1,90 @@
-"""``/v1/plans`` (create, read, route GeoJSON) and ``/v1/jobs/{id}`` (background plans)."""
+"""``/v1/plans`` (create, list, read, route GeoJSON, per-step trace CSV) and ``/v1/jobs/{id}``
+(background plans).
+
+Stored plans never change: their JSON, GeoJSON and CSV carry an ``ETag`` and ``Cache-Control``
+and answer ``304`` to a matching ``If-None-Match`` (:mod:`app.http_cache`). Timestamps are
+ISO 8601 in UTC; every plan and job carries ``links`` to itself and its related resources.
+"""
 
 from __future__ import annotations
 
-from typing import Annotated, Any
+import base64
+import binascii
+import datetime as dt
+from typing import Annotated, Any, Literal
 
-from fastapi import APIRouter, Header, Response
+from fastapi import APIRouter, Header, Query, Request, Response
 from fastapi.responses import JSONResponse
 from starlette.concurrency import run_in_threadpool
 
+from app import http_cache
 from app.deps import Services, ServicesDep
 from app.problems import ApiProblem
 from app.routes import ERRORS
-from app.schemas import JobOut, PlanOut, PlanRequest, RouteFeature
+from app.schemas import JobOut, PlanList, PlanOut, PlanRequest, RouteFeature
 from app.services.jobs import run_plan
 from app.services.preflight import preflight_plan
 from app.store import new_id
 
 router = APIRouter(prefix="/v1", responses={k: ERRORS[k] for k in (400, 404, 413, 422, 500, 503)})
 
+CSV_MEDIA_TYPE = "text/csv; charset=utf-8"
+PRIVATE_KEYS = ("traces",)  # stored with a plan, served by their own endpoints
 
-def plan_links(plan_id: str) -> dict[str, str]:
+# OpenAPI link objects (Swagger UI and ReDoc list them under each response)
+PLAN_LINKS = {
+    "self": {"operationId": "get_plan", "parameters": {"plan_id": "$response.body#/id"},
+             "description": "The stored plan (`links.self`)"},
+    "report": {"operationId": "get_report", "parameters": {"plan_id": "$response.body#/id"},
+               "description": "The HTML report (`links.report`)"},
+    "route": {"operationId": "get_plan_route", "parameters": {"plan_id": "$response.body#/id"},
+              "description": "The route as GeoJSON (`links.route`)"},
+    "trace": {"operationId": "get_plan_trace", "parameters": {"plan_id": "$response.body#/id"},
+              "description": "Per-step trace CSV of one strategy (`links.traces`)"},
+    "job": {"operationId": "get_job", "parameters": {"job_id": "$response.body#/id"},
+            "description": "The job that computed the plan (`links.job`)"},
+}
+JOB_LINKS = {
+    "self": {"operationId": "get_job", "parameters": {"job_id": "$response.body#/id"},
+             "description": "Poll the job (`links.self`)"},
+    "plan": {"operationId": "get_plan", "parameters": {"plan_id": "$response.body#/id"},
+             "description": "The plan, once the job succeeded (`links.plan`)"},
+}
+
+
+def iso(ts: float | None) -> str | None:
+    """Seconds since the epoch -> ISO 8601 in UTC with milliseconds (``...Z``)."""
+    if ts is None:
+        return None
+    return dt.datetime.fromtimestamp(ts, dt.UTC).isoformat(timespec="milliseconds").replace("+00:00", "Z")
+
+
+def plan_links(plan_id: str, strategies: list[str] | tuple[str, ...] = ()) -> dict[str, Any]:
     base = f"/v1/plans/{plan_id}"
-    return {"self": base, "route_geojson": f"{base}/route.geojson", "report": f"{base}/report",
-            "job": f"/v1/jobs/{plan_id}"}
+    traces = {s: f"{base}/trace.csv?strategy={s}" for s in strategies}
+    links: dict[str, Any] = {"self": base, "plan": base, "report": f"{base}/report", "route": f"{base}/route.geojson",
+                             "route_geojson": f"{base}/route.geojson", "job": f"/v1/jobs/{plan_id}"}
+    if traces:
+        links["trace"] = next(iter(traces.values()))
+        links["traces"] = traces
+    return links
+
+
+def public_plan(plan: dict[str, Any]) -> dict[str, Any]:
+    return {k: v for k, v in plan.items() if k not in PRIVATE_KEYS}
 
 
 def plan_out(plan_id: str, created_at: float, plan: dict[str, Any]) -> dict[str, Any]:
-    return {"id": plan_id, "created_at": created_at, "links": plan_links(plan_id), **plan}
+    return {"id": plan_id, "created_at": iso(created_at), "links": plan_links(plan_id, list(plan.get("strategies", ()))),
+            **public_plan(plan)}
 
 
 def job_out(job: dict[str, Any]) -> dict[str, Any]:
-    links = {"self": f"/v1/jobs/{job['id']}"}
+    links: dict[str, Any] = {"self": f"/v1/jobs/{job['id']}", "job": f"/v1/jobs/{job['id']}"}
     if job["status"] == "succeeded":
-        links["plan"] = f"/v1/plans/{job['id']}"
-        links["report"] = f"/v1/plans/{job['id']}/report"
-    return {k: job[k] for k in ("id", "kind", "status", "stage", "progress", "created_at", "updated_at", "error")} | {
-        "links": links}
+        links = plan_links(job["id"]) | links
+    out = {k: job[k] for k in ("id", "kind", "status", "stage", "progress", "error")}
+    return out | {"created_at": iso(job["created_at"]), "updated_at": iso(job["updated_at"]), "links": links}
 
 
 def _record(svc: Services, fut) -> None:
@@ -80,8 +129,9 @@ def _accepted(svc: Services, job_id: str) -> JSONResponse:
 
 @router.post(
     "/plans", tags=["plans"], status_code=201, response_model=PlanOut, summary="Plan a trip",
-    responses={202: {"model": JobOut, "description": "Accepted: the plan runs as a job; poll the Location "
-                     "(/v1/jobs/{id}) for progress and then the plan"}},
+    responses={201: {"description": "The plan, stored under `id` (`Location: /v1/plans/{id}`)", "links": PLAN_LINKS},
+               202: {"model": JobOut, "description": "Accepted: the plan runs as a job; poll the Location "
+                     "(/v1/jobs/{id}) for progress and then the plan", "links": JOB_LINKS}},
 )
 async def create_plan(
     body: PlanRequest, svc: ServicesDep, response: Response,
@@ -139,21 +189,148 @@ async def load_plan(svc: Services, plan_id: str) -> tuple[float, dict[str, Any]]
     return stored
 
 
-@router.get("/plans/{plan_id}", tags=["plans"], response_model=PlanOut, summary="A stored plan")
-async def get_plan(plan_id: str, svc: ServicesDep):
+def _cursor(created_at: float, plan_id: str) -> str:
+    return base64.urlsafe_b64encode(f"{created_at!r}|{plan_id}".encode()).decode().rstrip("=")
+
+
+def _parse_cursor(cursor: str) -> tuple[float, str]:
+    try:
+        raw = base64.urlsafe_b64decode(cursor + "=" * (-len(cursor) % 4)).decode()
+        ts, pid = raw.split("|", 1)
+        return float(ts), pid
+    except (ValueError, binascii.Error, UnicodeDecodeError):
+        msg = "not a cursor from this listing; use the `next` link of a previous page, or omit it"
+        raise ApiProblem(422, "validation-error", "Invalid request", f"cursor: {msg}",
+                         errors=[{"field": "cursor", "in": "query", "message": msg, "type": "cursor"}]) from None
+
+
+@router.get("/plans", tags=["plans"], response_model=PlanList, summary="Stored plans, newest first",
+            operation_id="list_plans")
+async def list_plans(
+    svc: ServicesDep,
+    limit: Annotated[int, Query(ge=1, le=100, description="plans per page")] = 20,
+    cursor: Annotated[str | None, Query(max_length=200, description="`next` cursor of the previous page")] = None,
+    region: Annotated[str | None, Query(max_length=100, description="only plans of this region")] = None,
+):
+    """One page of plans, newest first, with `links.next` (and `next_cursor`) while more remain.
+    Keyset paging: a plan stored while you page never shifts or repeats a page."""
+    before = _parse_cursor(cursor) if cursor else None
+    rows = await run_in_threadpool(svc.store.list_plans, limit + 1, before, region)
+    more = len(rows) > limit
+    rows = rows[:limit]
+    items = []
+    for r in rows:
+        req = r["request"]
+        items.append({"id": r["id"], "created_at": iso(r["created_at"]), "region": req.get("region"),
+                      "origin": req.get("origin"), "destination": req.get("destination"),
+                      "via": req.get("via") or [], "strategies": req.get("strategies") or [],
+                      "round_trips": req.get("round_trips"), "distance_m": r["distance_m"],
+                      "duration_s": r["duration_s"], "links": plan_links(r["id"], req.get("strategies") or [])})
+    query = f"limit={limit}" + (f"&region={region}" if region else "")
+    links: dict[str, Any] = {"self": f"/v1/plans?{query}" + (f"&cursor={cursor}" if cursor else ""),
+                             "first": f"/v1/plans?{query}"}
+    next_cursor = _cursor(rows[-1]["created_at"], rows[-1]["id"]) if more else None
+    if next_cursor:
+        links["next"] = f"/v1/plans?{query}&cursor={next_cursor}"
+    return {"items": items, "next_cursor": next_cursor, "links": links}
+
+
+def _wants_csv(accept: str | None) -> bool:
+    """``Accept`` prefers text/csv over JSON (q-values honoured; no header: JSON)."""
+    if not accept:
+        return False
+    best: dict[str, float] = {}
+    for part in accept.split(","):
+        fields = [f.strip() for f in part.split(";")]
+        media, q = fields[0].lower(), 1.0
+        for f in fields[1:]:
+            if f.startswith("q="):
+                try:
+                    q = float(f[2:])
+                except ValueError:
+                    q = 0.0
+        best[media] = max(q, best.get(media, 0.0))
+    csv_q = best.get("text/csv", 0.0)
+    json_q = max(best.get("application/json", 0.0), best.get("*/*", 0.0) * 0.999, best.get("application/*", 0.0))
+    return csv_q > 0 and csv_q >= json_q
+
+
+@router.get("/plans/{plan_id}", tags=["plans"], response_model=PlanOut, summary="A stored plan",
+            operation_id="get_plan",
+            responses={200: {"description": "The plan (JSON), or with `Accept: text/csv` its results table: one "
+                             "row per strategy", "content": {"text/csv": {"schema": {"type": "string"}}},
+                             "links": PLAN_LINKS},
+                       304: {"description": "Not modified (`If-None-Match` matched the `ETag`)"}})
+async def get_plan(
+    plan_id: str, svc: ServicesDep, request: Request,
+    format: Annotated[Literal["json", "csv"] | None, Query(
+        description="`csv`: the results table, as with `Accept: text/csv` (for links in a browser)")] = None,
+):
+    """The plan as stored (the same as the POST answered). `ETag` and `Cache-Control` are set
+    (plans never change); `If-None-Match` with the tag answers 304. `Accept: text/csv` (or
+    `?format=csv`) gives the results table as CSV instead: one row per strategy."""
     created, plan = await load_plan(svc, plan_id)
-    return plan_out(plan_id, created, plan)
+    as_csv = format == "csv" or (format is None and _wants_csv(request.headers.get("accept")))
+    tag = http_cache.etag("plan", plan_id, "csv" if as_csv else "json")
+    headers = http_cache.cache_headers(tag, http_cache.IMMUTABLE, vary="Accept")
+    if http_cache.matches(request, tag):
+        return http_cache.not_modified(tag, http_cache.IMMUTABLE, vary="Accept")
+    if as_csv:
+        from app.services.traces import results_csv
+
+        headers["Content-Disposition"] = f'inline; filename="plan-{plan_id}.csv"'
+        return Response(results_csv(plan["strategies"]), media_type=CSV_MEDIA_TYPE, headers=headers)
+    body = PlanOut.model_validate(plan_out(plan_id, created, plan)).model_dump(mode="json")
+    return JSONResponse(body, headers=headers)
 
 
 @router.get("/plans/{plan_id}/route.geojson", tags=["plans"], response_model=RouteFeature,
-            summary="The plan's route as a GeoJSON Feature",
-            responses={200: {"content": {"application/geo+json": {}}}})
-async def get_plan_route(plan_id: str, svc: ServicesDep):
+            summary="The plan's route as a GeoJSON Feature", operation_id="get_plan_route",
+            responses={200: {"content": {"application/geo+json": {}}},
+                       304: {"description": "Not modified (`If-None-Match` matched the `ETag`)"}})
+async def get_plan_route(plan_id: str, svc: ServicesDep, request: Request):
     _, plan = await load_plan(svc, plan_id)
-    return JSONResponse(plan["route"]["geojson"], media_type="application/geo+json")
+    tag = http_cache.etag("route", plan_id)
+    if http_cache.matches(request, tag):
+        return http_cache.not_modified(tag, http_cache.IMMUTABLE)
+    return JSONResponse(plan["route"]["geojson"], media_type="application/geo+json",
+                        headers=http_cache.cache_headers(tag, http_cache.IMMUTABLE))
 
 
-@router.get("/jobs/{job_id}", tags=["jobs"], response_model=JobOut, summary="Status of a background plan")
+@router.get("/plans/{plan_id}/trace.csv", tags=["plans"], summary="Per-step trace of one strategy (CSV)",
+            operation_id="get_plan_trace", response_class=Response,
+            responses={200: {"description": "One row per 1 s step; the columns' units are in their names",
+                             "content": {"text/csv": {"schema": {"type": "string"}}}},
+                       304: {"description": "Not modified (`If-None-Match` matched the `ETag`)"}})
+async def get_plan_trace(
+    plan_id: str, svc: ServicesDep, request: Request,
+    strategy: Annotated[str, Query(max_length=100, description="one of the plan's strategies")],
+):
+    """Per step `k` (reported at its start): `time_s`, `distance_m`, `speed_mps`, `grade`,
+    `soc`, `engine_power_w`, `motor_power_w`, `battery_power_w` (> 0 discharging),
+    `brake_power_w` (friction braking), `fuel_rate_g_s`."""
+    from app.services.traces import decode_trace, trace_csv
+
+    _, plan = await load_plan(svc, plan_id)
+    traces = plan.get("traces") or {}
+    if strategy not in plan["strategies"]:
+        msg = f"the plan has no strategy {strategy!r}; it has {', '.join(plan['strategies'])}"
+        raise ApiProblem(422, "validation-error", "Invalid request", f"strategy: {msg}",
+                         errors=[{"field": "strategy", "in": "query", "message": msg, "type": "enum"}])
+    if strategy not in traces:
+        raise ApiProblem(404, "no-trace", "No trace stored",
+                         f"plan {plan_id!r} was stored before per-step traces were kept; plan the trip again")
+    tag = http_cache.etag("trace", plan_id, strategy)
+    if http_cache.matches(request, tag):
+        return http_cache.not_modified(tag, http_cache.IMMUTABLE)
+    text = await run_in_threadpool(lambda: trace_csv(decode_trace(traces[strategy])))
+    headers = http_cache.cache_headers(tag, http_cache.IMMUTABLE)
+    headers["Content-Disposition"] = f'attachment; filename="plan-{plan_id}-{strategy}.csv"'
+    return Response(text, media_type=CSV_MEDIA_TYPE, headers=headers)
+
+
+@router.get("/jobs/{job_id}", tags=["jobs"], response_model=JobOut, summary="Status of a background plan",
+            operation_id="get_job", responses={200: {"description": "The job", "links": JOB_LINKS}})
 async def get_job(job_id: str, svc: ServicesDep):
     """`queued` -> `running` (with `stage` and `progress`) -> `succeeded` (links the plan) or
     `failed` (with the problem). A job unfinished when the server stopped reads `failed`."""

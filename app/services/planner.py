@@ -235,6 +235,7 @@ def plan(
     progress : callable(stage, fraction), optional
         Called as each stage starts (fraction of the stages done, 0-1).
     """
+    from app.services.traces import encode_trace
     from gis.regions import load_region
     from simcore.cycle_stats import cycle_statistics
     from simcore.simulate import TripProblem
@@ -276,6 +277,7 @@ def plan(
                                  grid_co2_g_per_kwh=opts.grid_co2_g_per_kwh, **problem_kw)
     dist_mi = problem.trip_distance_m / M_PER_MI
     results: dict[str, Any] = {}
+    traces: dict[str, Any] = {}
     for i, name in enumerate(opts.strategies):
         report(f"strategy {name}", (3 + i) / n_stages)
         t = time.perf_counter()
@@ -287,6 +289,7 @@ def plan(
         entry["soc_trace"] = {"distance_m": _f(res.distance_m[idx], 1), "soc": _f(res.soc[idx]),
                               "soc_ref": _f(res.soc_ref[idx])}
         results[name] = entry
+        traces[name] = encode_trace(res)  # per-step series for trace.csv (not in the plan's JSON)
 
     comparison = None
     if opts.compare_routes:
@@ -330,7 +333,9 @@ def plan(
         "timings_s": timings,
         "attribution": region.attribution,
     }
-    return _clean(plan_json)
+    plan_json = _clean(plan_json)
+    plan_json["traces"] = traces
+    return plan_json
 
 
 def compare_routes(region, vehicle, points, opts: PlanOptions) -> list[dict[str, Any]]:

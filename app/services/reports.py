@@ -1,26 +1,43 @@
-"""The plan report: an HTML page a person reads, with SVG charts drawn by matplotlib.
+"""The plan report: an HTML page a person reads (Jinja2 template ``report.html``), with the
+SVG charts of :mod:`app.services.charts` inline.
 
-Charts (also served alone at ``/v1/plans/{id}/plots/{name}.svg``): ``route`` (the route's
-shape, lon/lat), ``elevation`` (elevation and grade against distance), ``velocity`` (speed
-against time), ``soc`` (each strategy's SOC against distance, with SOC_ref), ``co2`` (CO2 per
-mile of each strategy, fuel and grid parts). Text is drawn as paths (``svg.fonttype =
-"path"``) and the page holds no script and links no font or stylesheet: it renders offline.
-Figures are built with :class:`matplotlib.figure.Figure` (no pyplot state), so rendering is
-thread-safe.
+The page works offline and under a strict Content-Security-Policy: one stylesheet from
+``/static``, no script, no inline style, no font or other external resource. Each chart is
+inline twice, at desktop and at phone width (CSS shows one), so chart text stays readable on
+a 390 px screen. One unit system per page (``?units=si|us``; default: US for regions in the
+US, SI elsewhere).
+
+Charts (also served alone at ``/v1/plans/{id}/plots/{name}.svg``): ``route`` (the route over
+the region's roads), ``elevation`` (elevation and grade against distance, or "no elevation
+data"), ``velocity`` (predicted speed against time), ``soc`` (each strategy's SOC against
+distance, with SOC_ref), ``co2`` (CO2 per distance of each strategy, fuel and grid parts).
 """
 
 from __future__ import annotations
 
-import html
-import io
-import math
-import re
+import datetime as dt
+from functools import lru_cache
+from pathlib import Path
 from typing import Any
 
-PLOTS = ("route", "elevation", "velocity", "soc", "co2")
-M_PER_KM = 1000.0
-MPS_PER_MPH = 0.44704
-COLORS = ("#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b", "#e377c2", "#17becf")
+from app.services.charts import PLOTS, SIZES, chart_svg, identical_soc
+from app.services.units import UNIT_SYSTEMS, Units, units_for
+
+TEMPLATES = Path(__file__).resolve().parents[1] / "templates"
+CAPTIONS = {
+    "route": "Route over the region's roads",
+    "elevation": "Elevation and grade along the route",
+    "velocity": "Predicted velocity",
+    "soc": "State of charge against distance",
+    "co2": "CO2 per distance by strategy",
+}
+SOC_REF_TEXT = (
+    "SOC_ref is the reference the adaptive strategies track: a straight line from the initial SOC "
+    "to the lowest allowed SOC over the trip's distance (thesis eq. 4.6), so the battery is used up "
+    "evenly and reaches its floor as the trip ends. EV/CS ignores it (electric first, then charge "
+    "sustaining); DP needs no reference (it optimises the whole trip at once)."
+)
+__all__ = ["PLOTS", "SIZES", "UNIT_SYSTEMS", "UnknownPlotError", "environment", "plot_svg", "report_html"]
 
 
 class UnknownPlotError(LookupError):
@@ -28,179 +45,76 @@ class UnknownPlotError(LookupError):
         super().__init__(f"unknown plot {name!r}; plots: {', '.join(PLOTS)}")
 
 
-def _figure(w: float = 7.0, h: float = 3.2):
-    from matplotlib.figure import Figure
+@lru_cache(maxsize=1)
+def environment():
+    """The Jinja2 environment of the pages (autoescape on for every template)."""
+    import jinja2
 
-    fig = Figure(figsize=(w, h), dpi=100, layout="constrained")
-    return fig
-
-
-def _svg(fig) -> str:
-    import matplotlib
-
-    buf = io.StringIO()
-    with matplotlib.rc_context({"svg.fonttype": "path", "svg.hashsalt": "phev-planner"}):
-        fig.savefig(buf, format="svg", metadata={"Date": None})
-    text = buf.getvalue()
-    start = text.find("<svg")
-    text = text[start:] if start >= 0 else text
-    return re.sub(r"\s*<metadata>.*?</metadata>", "", text, count=1, flags=re.S)
+    env = jinja2.Environment(loader=jinja2.FileSystemLoader(TEMPLATES), autoescape=True,
+                             undefined=jinja2.StrictUndefined, trim_blocks=True, lstrip_blocks=True)
+    env.filters["fmt"] = lambda x, spec: "n/a" if x is None else format(x, spec)
+    return env
 
 
-def _route(plan: dict[str, Any]):
-    fig = _figure(5.0, 4.0)
-    ax = fig.add_subplot()
-    coords = plan["route"]["geojson"]["geometry"]["coordinates"]
-    lon = [c[0] for c in coords]
-    lat = [c[1] for c in coords]
-    ax.plot(lon, lat, color=COLORS[0], lw=2)
-    ax.plot(lon[:1], lat[:1], "o", color="#2ca02c", label="origin")
-    ax.plot(lon[-1:], lat[-1:], "s", color="#d62728", label="destination")
-    ax.set_xlabel("longitude [deg]")
-    ax.set_ylabel("latitude [deg]")
-    # equal ground distances on both axes; plain degrees, no offset notation
-    ax.set_aspect(1.0 / max(0.2, math.cos(math.radians(sum(lat) / len(lat)))), adjustable="datalim")
-    ax.ticklabel_format(useOffset=False, style="plain")
-    ax.locator_params(axis="x", nbins=3)
-    ax.set_title(f"Route by {plan['route']['cost']}: {plan['route']['length_m'] / M_PER_KM:.2f} km")
-    ax.legend(loc="best", fontsize=8)
-    ax.text(0.99, 0.01, plan.get("attribution", ""), transform=ax.transAxes, fontsize=6, color="#555",
-            ha="right", va="bottom", bbox={"facecolor": "white", "alpha": 0.8, "edgecolor": "none", "pad": 1})
-    return fig
+def _region(name: str):
+    from gis.regions import load_region
+
+    try:
+        return load_region(name)
+    except Exception:  # noqa: BLE001 -- a plan of a region no longer installed: no roads drawn
+        return None
 
 
-def _elevation(plan: dict[str, Any]):
-    e = plan["elevation"]
-    fig = _figure()
-    ax = fig.add_subplot()
-    d_km = [x / M_PER_KM for x in e["distance_m"]]
-    ax.plot(d_km, e["elevation_m"], color=COLORS[0], label="elevation")
-    ax.set_xlabel("distance [km]")
-    ax.set_ylabel("elevation [m]")
-    ax2 = ax.twinx()
-    ax2.plot(d_km, [100 * g for g in e["grade"]], color=COLORS[1], lw=0.8, label="grade")
-    ax2.set_ylabel("grade [%]")
-    src = e["grade_source"]
-    ax.set_title(f"Elevation and grade (source: {src}; ascent {e['ascent_m']:.0f} m, descent {e['descent_m']:.0f} m)",
-                 fontsize=9)
-    return fig
+def plan_units(plan: dict[str, Any], system: str | None) -> Units:
+    region = _region(plan.get("region", ""))
+    return units_for(system, getattr(region, "country", None))
 
 
-def _velocity(plan: dict[str, Any]):
-    v = plan["velocity"]
-    fig = _figure()
-    ax = fig.add_subplot()
-    ax.plot([t / 60 for t in v["time_s"]], [s / MPS_PER_MPH for s in v["speed_mps"]], color=COLORS[0], lw=0.9)
-    ax.set_xlabel("time [min]")
-    ax.set_ylabel("speed [mph]")
-    ax.set_title(f"Predicted velocity ({v['duration_s'] / 60:.1f} min, {v['distance_m'] / M_PER_KM:.2f} km)")
-    return fig
-
-
-def _soc(plan: dict[str, Any]):
-    fig = _figure()
-    ax = fig.add_subplot()
-    ref_drawn = False
-    for i, (name, s) in enumerate(plan["strategies"].items()):
-        tr = s.get("soc_trace") or {}
-        d_km = [x / M_PER_KM for x in tr.get("distance_m", [])]
-        if not ref_drawn and tr.get("soc_ref"):
-            ax.plot(d_km, tr["soc_ref"], "k--", lw=1, label="SOC_ref")
-            ref_drawn = True
-        ax.plot(d_km, tr.get("soc", []), color=COLORS[i % len(COLORS)], lw=1.2, label=name)
-    ax.set_xlabel("distance [km]")
-    ax.set_ylabel("SOC [-]")
-    ax.set_title("State of charge of each strategy against distance")
-    ax.legend(loc="best", fontsize=8)
-    return fig
-
-
-def _co2(plan: dict[str, Any]):
-    fig = _figure()
-    ax = fig.add_subplot()
-    names = list(plan["strategies"])
-    dist_mi = max(plan["trip"]["distance_mi"] or 0.0, 1e-9)
-    fuel = [(plan["strategies"][n].get("fuel_co2_g") or 0.0) / dist_mi for n in names]
-    grid = [(plan["strategies"][n].get("grid_co2_g") or 0.0) / dist_mi for n in names]
-    ax.bar(names, fuel, color="#7f7f7f", label="fuel")
-    ax.bar(names, grid, bottom=fuel, color="#2ca02c", label="grid")
-    for i, n in enumerate(names):
-        total = plan["strategies"][n].get("co2_g_per_mi") or 0.0
-        ax.text(i, fuel[i] + grid[i], f"{total:.0f}", ha="center", va="bottom", fontsize=8)
-    ax.set_ylabel("CO2 [g/mi]")
-    ax.set_title("CO2 per mile by strategy")
-    ax.legend(loc="best", fontsize=8)
-    return fig
-
-
-_DRAW = {"route": _route, "elevation": _elevation, "velocity": _velocity, "soc": _soc, "co2": _co2}
-
-
-def plot_svg(plan: dict[str, Any], name: str) -> str:
-    """One chart as an SVG document (no XML prolog)."""
-    if name not in _DRAW:
+def plot_svg(plan: dict[str, Any], name: str, units: Units, size: str = "wide") -> str:
+    """One chart as an ``<svg>`` element (no XML prolog)."""
+    if name not in PLOTS:
         raise UnknownPlotError(name)
-    return _svg(_DRAW[name](plan))
+    region = _region(plan.get("region", "")) if name == "route" else None
+    return chart_svg(plan, name, units, size, region)
 
 
-def _fmt(x: Any, spec: str) -> str:
-    return "n/a" if x is None else format(x, spec)
-
-
-def report_html(plan_id: str, created_at: float, plan: dict[str, Any], svgs: dict[str, str]) -> str:
-    """The whole report page (inline SVG, inline CSS, no script)."""
-    import datetime as dt
-
-    e = html.escape
-    r, trip = plan["route"], plan["trip"]
-    roads = " → ".join(dict.fromkeys(i.get("name") or i.get("ref") or "(unnamed)" for i in r["itinerary"]))
+def _rows(plan: dict[str, Any], u: Units) -> list[dict[str, Any]]:
+    same = identical_soc(plan)
     rows = []
     for name, s in plan["strategies"].items():
-        rows.append(
-            f"<tr><th scope=row>{e(name)}</th><td>{_fmt(s.get('co2_g_per_mi'), '.1f')}</td>"
-            f"<td>{_fmt((s.get('co2_g') or 0) / 1000, '.2f')}</td><td>{_fmt(s.get('fuel_gal'), '.3f')}</td>"
-            f"<td>{_fmt(s.get('grid_energy_kwh'), '.2f')}</td><td>{_fmt(s.get('soc_final'), '.3f')}</td>"
-            f"<td>{_fmt(s.get('soc_ref_mse'), '.2e')}</td></tr>")
-    when = dt.datetime.fromtimestamp(created_at, dt.UTC).strftime("%Y-%m-%d %H:%M UTC")
-    o, d = plan["origin"], plan["destination"]
-    figures = "\n".join(
-        f'<figure id="plot-{n}"><figcaption>{e(cap)} (<a href="plots/{n}.svg">SVG</a>)</figcaption>{svgs[n]}</figure>'
-        for n, cap in (("route", "Route"), ("elevation", "Elevation and grade"), ("velocity", "Predicted velocity"),
-                       ("soc", "State of charge against distance, with SOC_ref"), ("co2", "CO2 by strategy")))
-    rt = f", {trip['round_trips']} round trips" if trip.get("round_trips") else ""
-    return f"""<!doctype html>
-<html lang="en"><head><meta charset="utf-8">
-<meta name="viewport" content="width=device-width, initial-scale=1">
-<title>Trip plan {e(plan_id)} · phev-planner</title>
-<style>
-body {{ font-family: system-ui, sans-serif; margin: 1.5rem auto; max-width: 60rem; color: #222; padding: 0 1rem; }}
-table {{ border-collapse: collapse; margin: 1rem 0; }}
-th, td {{ border: 1px solid #ccc; padding: 0.3rem 0.6rem; text-align: right; }}
-th[scope=row], thead th {{ text-align: left; background: #f4f4f4; }}
-figure {{ margin: 1.5rem 0; }} figure svg {{ max-width: 100%; height: auto; }}
-dl {{ display: grid; grid-template-columns: max-content auto; gap: 0.2rem 1rem; }} dt {{ font-weight: 600; }}
-.attribution {{ font-size: 0.85rem; color: #555; }}
-</style></head>
-<body>
-<h1>Trip plan {e(plan_id)}</h1>
-<dl>
-<dt>Region</dt><dd>{e(plan['region'])}</dd>
-<dt>From</dt><dd>{o['lat_deg']:.5f}, {o['lon_deg']:.5f}</dd>
-<dt>To</dt><dd>{d['lat_deg']:.5f}, {d['lon_deg']:.5f}</dd>
-<dt>Route</dt><dd>{r['length_m'] / 1000:.2f} km by {e(r['cost'])}: {e(roads)}</dd>
-<dt>Trip</dt><dd>{trip['distance_m'] / 1000:.2f} km ({trip['distance_mi']:.2f} mi), {trip['duration_s'] / 60:.1f} min{rt}</dd>
-<dt>Grade</dt><dd>{e(plan['elevation']['grade_source'])}</dd>
-<dt>Planned</dt><dd>{when}</dd>
-</dl>
-<h2>Results</h2>
-<table id="results">
-<thead><tr><th>strategy</th><th>CO2 [g/mi]</th><th>CO2 [kg]</th><th>fuel [gal]</th><th>grid [kWh]</th><th>SOC end</th><th>SOC MSE vs ref</th></tr></thead>
-<tbody>
-{''.join(rows)}
-</tbody></table>
-<h2>Charts</h2>
-{figures}
-<p class="attribution">{e(plan.get('attribution', ''))}. JSON: <a href="/v1/plans/{e(plan_id)}">/v1/plans/{e(plan_id)}</a>,
-route: <a href="route.geojson">GeoJSON</a>.</p>
-</body></html>
-"""
+        co2_kg = (s.get("co2_g") or 0.0) / 1000.0
+        fuel_gal = s.get("fuel_gal")
+        rows.append({
+            "name": name, "same_as": same.get(name),
+            "co2_rate": u.co2_rate_of(s.get("co2_g_per_mi")),
+            "co2_mass": co2_kg / u.kg_per_mass,
+            "fuel": None if fuel_gal is None else fuel_gal * u.gal_to_fuel,
+            "grid_kwh": s.get("grid_energy_kwh"), "soc_final": s.get("soc_final"),
+            "soc_ref_mse": s.get("soc_ref_mse"), "shortfall_steps": s.get("shortfall_steps") or 0,
+            "explanation": s.get("charge_depletion") or s.get("explanation"),
+        })
+    return rows
+
+
+def report_context(plan_id: str, created_at: float, plan: dict[str, Any], svgs: dict[tuple[str, str], str],
+                   u: Units) -> dict[str, Any]:
+    r, trip = plan["route"], plan["trip"]
+    roads = " → ".join(dict.fromkeys(i.get("name") or i.get("ref") or "(unnamed)" for i in r["itinerary"]))
+    best = min(plan["strategies"].items(), key=lambda kv: kv[1].get("co2_g") or float("inf"))[0]
+    figures = [{"name": n, "caption": CAPTIONS[n], "wide": svgs[(n, "wide")], "narrow": svgs[(n, "narrow")]}
+               for n in PLOTS]
+    return {
+        "plan_id": plan_id, "plan": plan, "u": u, "route": r, "trip": trip, "roads": roads,
+        "when": dt.datetime.fromtimestamp(created_at, dt.UTC).strftime("%Y-%m-%d %H:%M UTC"),
+        "rows": _rows(plan, u), "best": best, "figures": figures, "soc_ref_text": SOC_REF_TEXT,
+        "other_units": "us" if u.system == "si" else "si",
+        "no_dem": plan["elevation"].get("grade_source", "none") == "none",
+        "co2_basis": plan.get("co2_basis"), "charge_depletion": plan.get("charge_depletion"),
+        "base": f"/v1/plans/{plan_id}",
+    }
+
+
+def report_html(plan_id: str, created_at: float, plan: dict[str, Any], svgs: dict[tuple[str, str], str],
+                u: Units) -> str:
+    """The whole report page; ``svgs`` maps (chart, size) to its ``<svg>`` element."""
+    return environment().get_template("report.html").render(report_context(plan_id, created_at, plan, svgs, u))

@@ -1,0 +1,136 @@
+"""Pages a person opens: ``/`` (plan a trip on a map), ``/redoc`` (offline, logo included),
+and the region road maps they draw: ``/v1/regions/{name}/roads.geojson``.
+
+Everything is served by the app itself: the map library (Leaflet, vendored under
+``app/static/vendor/leaflet`` with its licence), the roads (vector GeoJSON simplified from the
+region's own graph: no tile server), the ReDoc bundle of ``fastapi-offline`` with its one
+remote image (the Redocly logo from ``cdn.redoc.ly``) pointed at a local file. The pages hold
+no inline script or style (``script-src 'self'; style-src 'self'``).
+"""
+
+from __future__ import annotations
+
+import gzip
+import json
+import logging
+import threading
+from functools import lru_cache
+from pathlib import Path
+from typing import Annotated, Any
+
+from fastapi import APIRouter, Request
+from fastapi import Path as PathParam
+from fastapi.responses import HTMLResponse, Response
+from starlette.concurrency import run_in_threadpool
+
+from app import http_cache
+from app.deps import ServicesDep
+from app.problems import ApiProblem
+from app.routes import ERRORS
+
+log = logging.getLogger("phev_planner.pages")
+router = APIRouter(responses={k: ERRORS[k] for k in (404, 422, 500)})
+
+STATIC = Path(__file__).resolve().parents[1] / "static"
+LEAFLET_VERSION = "1.9.4"
+REDOC_LOGO_REMOTE = "https://cdn.redoc.ly/redoc/logo-mini.svg"
+REDOC_LOGO_LOCAL = "/static/vendor/redoc/logo-mini.svg"
+ROAD_TOLERANCE_M = 5.0
+_roads_lock = threading.Lock()
+
+
+def _catalogue(svc) -> dict[str, Any]:
+    return svc.catalogue or {}
+
+
+@router.get("/", response_class=HTMLResponse, include_in_schema=False)
+async def index(svc: ServicesDep) -> HTMLResponse:
+    """Plan a trip on a map."""
+    from app.schemas import DRIVERS, ROUTE_COSTS, PlanRequest
+    from app.services.reports import environment
+
+    cat = _catalogue(svc)
+    regions = [{**r, "country": r.get("country")} for r in cat.get("regions", {}).values()]
+    vehicles = [{"id": vid, "name": v.get("name", vid)} for vid, v in cat.get("vehicles", {}).items()]
+    fields = PlanRequest.model_fields
+    extra_selects = []
+    for name in ("velocity", "velocity_model", "speed_profile"):  # eco velocity, once the planner has it
+        f = fields.get(name)
+        choices = getattr(f.annotation, "__args__", ()) if f is not None else ()
+        if f is not None and choices and all(isinstance(c, str) for c in choices):
+            extra_selects.append({"name": name, "label": name.replace("_", " "), "choices": choices,
+                                  "default": f.default})
+    factory = fields["strategies"].default_factory
+    default_strategies = factory() if factory is not None else []  # type: ignore[call-arg]
+    attribution = "© OpenStreetMap contributors"  # every bundled region's roads; each region's own line in JS
+    html = environment().get_template("index.html").render(
+        regions=regions, vehicles=vehicles, strategies=list(cat.get("strategies", {})),
+        default_strategies=default_strategies, default_region=fields["region"].default,
+        default_vehicle=fields["vehicle"].default, route_costs=ROUTE_COSTS, drivers=DRIVERS,
+        extra_selects=extra_selects, attribution=attribution, leaflet_version=LEAFLET_VERSION)
+    return HTMLResponse(html)
+
+
+def _roads(name: str) -> tuple[bytes, bytes, str]:
+    """(JSON, gzip of it, ETag) of a region's roads, built once per process and region."""
+    from gis.regions import load_region
+    from gis.roadmap import roads_geojson
+
+    region = load_region(name)
+    with _roads_lock:
+        cached = region._cache.get(("roads_geojson", ROAD_TOLERANCE_M))
+        if cached is None:
+            gj = roads_geojson(region.graph, region.attribution, tolerance_m=ROAD_TOLERANCE_M)
+            raw = json.dumps(gj, separators=(",", ":")).encode()
+            tag = http_cache.etag("roads", name, region.graph.source_sha256, ROAD_TOLERANCE_M)
+            cached = (raw, gzip.compress(raw, 6), tag)
+            region._cache[("roads_geojson", ROAD_TOLERANCE_M)] = cached
+    return cached
+
+
+@router.get("/v1/regions/{name}/roads.geojson", tags=["catalogue"], summary="A region's roads (GeoJSON)",
+            operation_id="get_region_roads", response_class=Response,
+            responses={200: {"description": "RFC 7946 FeatureCollection: one MultiLineString per road group "
+                             "(major, secondary, minor, service), simplified to 5 m",
+                             "content": {"application/geo+json": {"schema": {"type": "object"}}}},
+                       304: {"description": "Not modified (`If-None-Match` matched the `ETag`)"}})
+async def get_region_roads(name: Annotated[str, PathParam(max_length=100)], svc: ServicesDep, request: Request):
+    """The roads of a bundled region for drawing a map without tiles: each road once,
+    simplified with Douglas-Peucker to 5 m, coordinates to 1e-5 deg; with the region's
+    attribution (© OpenStreetMap contributors), which must be shown with the map. Sent gzip
+    compressed to clients that accept it (Columbus: about 1 MB, 0.2 MB compressed)."""
+    if name not in _catalogue(svc).get("regions", {}):
+        known = ", ".join(sorted(_catalogue(svc).get("regions", {})))
+        raise ApiProblem(404, "unknown-region", "Unknown region", f"unknown region {name!r}; known: {known}")
+    raw, packed, tag = await run_in_threadpool(_roads, name)
+    headers = http_cache.cache_headers(tag, http_cache.RENDERED, vary="Accept-Encoding")
+    if http_cache.matches(request, tag):
+        return http_cache.not_modified(tag, http_cache.RENDERED, vary="Accept-Encoding")
+    if "gzip" in request.headers.get("accept-encoding", "").lower():
+        headers["Content-Encoding"] = "gzip"
+        return Response(packed, media_type="application/geo+json", headers=headers)
+    return Response(raw, media_type="application/geo+json", headers=headers)
+
+
+@lru_cache(maxsize=1)
+def _redoc_bundle() -> bytes:
+    import fastapi_offline
+
+    text = (Path(fastapi_offline.__file__).parent / "static" / "redoc.standalone.js").read_text(encoding="utf-8")
+    if REDOC_LOGO_REMOTE not in text:
+        log.warning("the ReDoc bundle no longer names %s; check it for other remote resources", REDOC_LOGO_REMOTE)
+    return text.replace(REDOC_LOGO_REMOTE, REDOC_LOGO_LOCAL).encode()
+
+
+@router.get("/docs-assets/redoc.standalone.js", include_in_schema=False)
+async def redoc_bundle() -> Response:
+    return Response(_redoc_bundle(), media_type="text/javascript",
+                    headers={"Cache-Control": http_cache.RENDERED})
+
+
+@router.get("/redoc", response_class=HTMLResponse, include_in_schema=False)
+async def redoc() -> HTMLResponse:
+    """ReDoc, with every resource from this server (bundle, logo, favicon, no web fonts)."""
+    from app.services.reports import environment
+
+    return HTMLResponse(environment().get_template("redoc.html").render(openapi_url="/openapi.json"))

@@ -1,0 +1,270 @@
+"""The plan's charts, drawn by matplotlib as SVG that works under a strict Content-Security-Policy.
+
+Each chart comes in two sizes: ``wide`` (a desktop page) and ``narrow`` (a phone: drawn at the
+width it is shown, so its text stays at least 11 px on a 390 px screen). Text is real SVG text
+(``svg.fonttype = "none"``: searchable, and measurable by the browser tests); matplotlib's
+``style`` attributes are rewritten as presentation attributes and its ``<style>`` element is
+dropped, so the charts need no inline CSS (``style-src 'self'``). Ids are prefixed per chart,
+so several charts inline on one page never share a clip path.
+
+Figures are built with :class:`matplotlib.figure.Figure` (no pyplot state): thread-safe.
+"""
+
+from __future__ import annotations
+
+import io
+import math
+import re
+import textwrap
+from typing import Any
+
+import numpy as np
+
+from app.services.units import Units
+
+PLOTS = ("route", "elevation", "velocity", "soc", "co2")
+SIZES = ("wide", "narrow")
+# figure size [in] and base font size [pt] (1 pt = 1 SVG unit; see the module docstring)
+FIGSIZE = {"wide": (10.0, 3.9), "narrow": (4.9, 4.3)}
+ROUTE_FIGSIZE = {"wide": (10.0, 6.0), "narrow": (4.9, 5.5)}
+FONT_PT = {"wide": 10.0, "narrow": 11.5}
+COLORS = ("#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b", "#e377c2", "#17becf")
+LINESTYLES = ("-", (0, (6, 2)), (0, (1, 1.5)), (0, (6, 2, 1, 2)), (0, (3, 1, 1, 1, 1, 1)), "-", "--", ":")
+MARKERS = ("o", "s", "^", "D", "v", "P", "X", "*")
+SAME_SOC = 0.002  # two SOC traces closer than this everywhere are labelled identical [-]
+ROAD_STYLE = {"major": ("#8f8f8f", 1.5), "secondary": ("#ababab", 0.9), "minor": ("#cdcdcd", 0.55),
+              "service": ("#dedede", 0.4)}
+
+
+def _rc(size: str) -> Any:  # matplotlib types the keys as a Literal of every rcParam
+    f = FONT_PT[size]
+    return {"svg.fonttype": "none", "svg.hashsalt": "phev-planner", "font.size": f, "axes.titlesize": f + 0.5,
+            "axes.labelsize": f, "xtick.labelsize": f, "ytick.labelsize": f, "legend.fontsize": f,
+            "font.family": "DejaVu Sans"}
+
+
+def _figure(size: str, figsize=None):
+    from matplotlib.figure import Figure
+
+    return Figure(figsize=figsize or FIGSIZE[size], dpi=100, layout="constrained")
+
+
+_STYLE_ATTR = re.compile(r'style="([^"]*)"')
+
+
+def _presentation(match: re.Match) -> str:
+    attrs = []
+    for decl in match.group(1).split(";"):
+        if ":" in decl:
+            k, v = decl.split(":", 1)
+            attrs.append(f'{k.strip()}="{v.strip()}"')
+    return " ".join(attrs)
+
+
+def csp_safe_svg(text: str, prefix: str) -> str:
+    """Matplotlib SVG -> an ``<svg>`` element with presentation attributes and prefixed ids."""
+    start = text.find("<svg")
+    text = text[start:] if start >= 0 else text
+    text = re.sub(r"\s*<metadata>.*?</metadata>", "", text, count=1, flags=re.S)
+    text = re.sub(r"\s*<style[^>]*>.*?</style>", "", text, flags=re.S)
+    text = _STYLE_ATTR.sub(_presentation, text)
+    text = re.sub(r'\bid="', f'id="{prefix}', text)
+    text = text.replace("url(#", f"url(#{prefix}").replace('href="#', f'href="#{prefix}')
+    # matplotlib's stylesheet was ``*{stroke-linejoin: round; stroke-linecap: butt}``: inherited here
+    return text.replace("<svg ", '<svg stroke-linejoin="round" stroke-linecap="butt" ', 1)
+
+
+def render(fig, size: str, prefix: str) -> str:
+    import matplotlib
+
+    buf = io.StringIO()
+    with matplotlib.rc_context(_rc(size)):
+        fig.savefig(buf, format="svg", metadata={"Date": None})
+    return csp_safe_svg(buf.getvalue(), prefix)
+
+
+def _scale_bar(ax, u: Units, lon0: float, lon1: float, lat: float) -> None:
+    """A bar of a round length at the lower left (ground scale at latitude ``lat``)."""
+    m_per_deg_lon = math.pi / 180 * 6_371_008.8 * math.cos(math.radians(lat))
+    span = u.distance_of((lon1 - lon0) * m_per_deg_lon)
+    target = span / 4
+    nice = min((x for x in (0.1, 0.2, 0.25, 0.5, 1, 2, 2.5, 5, 10, 20, 50) if x >= target * 0.6), default=50)
+    length_deg = nice * u.m_per_distance / m_per_deg_lon
+    x0 = lon0 + 0.04 * (lon1 - lon0)
+    y0 = ax.get_ylim()[0] + 0.05 * (ax.get_ylim()[1] - ax.get_ylim()[0])
+    ax.plot([x0, x0 + length_deg], [y0, y0], color="#222", lw=3, solid_capstyle="butt", zorder=6)
+    ax.annotate(f"{nice:g} {u.distance}", (x0 + length_deg / 2, y0), xytext=(0, 4), textcoords="offset points",
+                ha="center", va="bottom", zorder=6)
+
+
+def route_chart(plan: dict[str, Any], u: Units, size: str, region=None):
+    """The route over the surrounding roads of its region (drawn from the region's graph)."""
+    from matplotlib.collections import LineCollection
+
+    fig = _figure(size, ROUTE_FIGSIZE[size])
+    ax = fig.add_subplot()
+    coords = np.asarray(plan["route"]["geojson"]["geometry"]["coordinates"], dtype=float)
+    lon, lat = coords[:, 0], coords[:, 1]
+    lon0, lon1, lat0, lat1 = lon.min(), lon.max(), lat.min(), lat.max()
+    clat = 0.5 * (lat0 + lat1)
+    k = math.cos(math.radians(clat))
+    # frame: the route plus a margin, widened to the figure's aspect at equal ground scale
+    w, h = ROUTE_FIGSIZE[size]
+    aspect = w / h * (0.92 if size == "wide" else 1.0)
+    half_w = max((lon1 - lon0) * k, 0.004) * 0.56
+    half_h = max(lat1 - lat0, 0.004) * 0.56
+    half_w, half_h = max(half_w, half_h * aspect), max(half_h, half_w / aspect)
+    clon = 0.5 * (lon0 + lon1)
+    box = (clon - half_w / k, clat - half_h, clon + half_w / k, clat + half_h)
+    if region is not None:
+        from gis.roadmap import road_lines
+
+        tol = max(1.0, 2 * half_w * 111_000 / 1500)  # about a pixel
+        lines = road_lines(region.graph, ("service", "minor", "secondary", "major"), tol, box)
+        for g, parts in lines.items():
+            if parts:
+                color, lw = ROAD_STYLE[g]
+                ax.add_collection(LineCollection(parts, colors=color, linewidths=lw, zorder=1,
+                                                 label="roads (OpenStreetMap)" if g == "major" else None))
+    ax.plot(lon, lat, color="white", lw=6, zorder=3, solid_capstyle="round")
+    ax.plot(lon, lat, color="#1f5fbf", lw=3.2, zorder=4, solid_capstyle="round",
+            label=f"route by {plan['route']['cost']}, {u.distance_of(plan['route']['length_m']):.2f} {u.distance}")
+    via = plan.get("options", {}).get("via") or []
+    if via:
+        ax.plot([p[1] for p in via], [p[0] for p in via], "D", color="#ff7f0e", mec="white", ms=8, zorder=5,
+                label="via")
+    ax.plot(lon[:1], lat[:1], "o", color="#2ca02c", mec="white", ms=10, zorder=5, label="origin")
+    ax.plot(lon[-1:], lat[-1:], "s", color="#d62728", mec="white", ms=9, zorder=5, label="destination")
+    ax.set_xlim(box[0], box[2])
+    ax.set_ylim(box[1], box[3])
+    ax.set_aspect(1.0 / k)
+    ax.set_xticks([])
+    ax.set_yticks([])
+    ax.set_facecolor("#f8f8f5")
+    _scale_bar(ax, u, box[0], box[2], clat)
+    if size == "narrow":  # below the map, where it hides no road
+        ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.01), ncols=2, frameon=False, columnspacing=1.0,
+                  handlelength=1.5)
+    else:
+        ax.legend(loc="upper left", framealpha=0.92)
+    attribution = plan.get("attribution", "")
+    if size == "narrow":
+        attribution = "\n".join(textwrap.fill(part, 44) for part in attribution.split("; "))
+    ax.text(0.995, 0.005, attribution, transform=ax.transAxes, color="#333", ha="right", va="bottom", zorder=7,
+            bbox={"facecolor": "white", "alpha": 0.85, "edgecolor": "none", "pad": 2})
+    return fig
+
+
+def elevation_chart(plan: dict[str, Any], u: Units, size: str):
+    e = plan["elevation"]
+    fig = _figure(size)
+    ax = fig.add_subplot()
+    if e.get("grade_source", "none") == "none":
+        ax.set_axis_off()
+        ax.text(0.5, 0.58, "No elevation data for this region", ha="center", va="center",
+                fontsize=FONT_PT[size] + 3, transform=ax.transAxes)
+        ax.text(0.5, 0.38, "(no DEM bundled: the plan used a flat road, grade 0)", ha="center", va="center",
+                transform=ax.transAxes, color="#444")
+        return fig
+    d = np.asarray(e["distance_m"]) / u.m_per_distance
+    ax.plot(d, np.asarray(e["elevation_m"]) / u.m_per_elevation, color=COLORS[0], lw=1.6, label="elevation (left)")
+    ax.set_xlabel(f"distance [{u.distance}]")
+    ax.set_ylabel(f"elevation [{u.elevation}]")
+    ax2 = ax.twinx()
+    ax2.plot(d, 100 * np.asarray(e["grade"]), color=COLORS[1], lw=0.9, ls=(0, (4, 1.5)), label="grade (right)")
+    ax2.axhline(0, color="#999", lw=0.6)
+    ax2.set_ylabel("grade [%]")
+    h1, l1 = ax.get_legend_handles_labels()
+    h2, l2 = ax2.get_legend_handles_labels()
+    ax.legend(h1 + h2, l1 + l2, loc="upper right", framealpha=0.9)
+    up, down = e["ascent_m"] / u.m_per_elevation, e["descent_m"] / u.m_per_elevation
+    ax.set_title(f"ascent {up:.0f} {u.elevation}, descent {down:.0f} {u.elevation}")
+    return fig
+
+
+def velocity_chart(plan: dict[str, Any], u: Units, size: str):
+    v = plan["velocity"]
+    fig = _figure(size)
+    ax = fig.add_subplot()
+    t_min = np.asarray(v["time_s"]) / 60
+    ax.plot(t_min, np.asarray(v["speed_mps"]) / u.mps_per_speed, color=COLORS[0], lw=1.0, label="predicted")
+    eco = plan.get("eco_velocity") or v.get("eco")
+    if isinstance(eco, dict) and eco.get("time_s") and eco.get("speed_mps"):
+        ax.plot(np.asarray(eco["time_s"]) / 60, np.asarray(eco["speed_mps"]) / u.mps_per_speed, color=COLORS[2],
+                lw=1.0, ls=(0, (5, 2)), label="eco")
+    ax.set_xlabel("time [min]")
+    ax.set_ylabel(f"speed [{u.speed}]")
+    ax.set_ylim(bottom=0)
+    ax.set_title(f"{v['duration_s'] / 60:.1f} min, {u.distance_of(v['distance_m']):.2f} {u.distance}")
+    ax.legend(loc="upper right", framealpha=0.9)
+    return fig
+
+
+def identical_soc(plan: dict[str, Any]) -> dict[str, str]:
+    """Strategy -> the earlier strategy whose SOC trace it follows within :data:`SAME_SOC`."""
+    same: dict[str, str] = {}
+    seen: list[tuple[str, np.ndarray]] = []
+    for name, s in plan["strategies"].items():
+        soc = np.asarray((s.get("soc_trace") or {}).get("soc", []), dtype=float)
+        for other, osoc in seen:
+            if osoc.shape == soc.shape and soc.size and float(np.max(np.abs(osoc - soc))) < SAME_SOC:
+                same[name] = same.get(other, other)
+                break
+        seen.append((name, soc))
+    return same
+
+
+def soc_chart(plan: dict[str, Any], u: Units, size: str):
+    fig = _figure(size)
+    ax = fig.add_subplot()
+    same = identical_soc(plan)
+    ref_drawn = False
+    n = len(plan["strategies"])
+    for i, (name, s) in enumerate(plan["strategies"].items()):
+        tr = s.get("soc_trace") or {}
+        d = np.asarray(tr.get("distance_m", []), dtype=float) / u.m_per_distance
+        if not ref_drawn and tr.get("soc_ref"):
+            ax.plot(d, tr["soc_ref"], color="#888", lw=4, alpha=0.45, label="SOC_ref (linear in distance)", zorder=1)
+            ref_drawn = True
+        label = f"{name} (same as {same[name]})" if name in same else name
+        step = max(len(d) // 6, 1)
+        every = (step * i // max(n, 1), step)  # staggered markers: coinciding lines still show each
+        ax.plot(d, tr.get("soc", []), color=COLORS[i % len(COLORS)], lw=1.5, ls=LINESTYLES[i % len(LINESTYLES)],
+                marker=MARKERS[i % len(MARKERS)], markevery=every, ms=6, label=label, zorder=2 + i)
+    ax.set_xlabel(f"distance [{u.distance}]")
+    ax.set_ylabel("SOC [-]")
+    ax.legend(loc="lower left", framealpha=0.9)  # SOC falls from the upper left: this corner stays clear
+    return fig
+
+
+def co2_chart(plan: dict[str, Any], u: Units, size: str):
+    fig = _figure(size)
+    ax = fig.add_subplot()
+    names = list(plan["strategies"])
+    dist = max(u.distance_of(plan["trip"]["distance_m"] or 0.0), 1e-9)
+    fuel = [(plan["strategies"][n].get("fuel_co2_g") or 0.0) / dist for n in names]
+    grid = [(plan["strategies"][n].get("grid_co2_g") or 0.0) / dist for n in names]
+    x = np.arange(len(names))
+    ax.bar(x, fuel, color="#7f7f7f", label="fuel (tailpipe)")
+    ax.bar(x, grid, bottom=fuel, color="#2ca02c", label="grid (recharge)")
+    for i in range(len(names)):
+        ax.text(i, fuel[i] + grid[i], f"{fuel[i] + grid[i]:.0f}", ha="center", va="bottom")
+    ax.set_xticks(x, names, rotation=20 if size == "narrow" and len(names) > 3 else 0)
+    ax.set_ylabel(f"CO2 [{u.co2_rate}]")
+    top = max([f + g for f, g in zip(fuel, grid, strict=True)] + [1.0])
+    ax.set_ylim(0, top * 1.3)
+    ax.legend(loc="upper right", framealpha=0.9, ncols=2 if size == "wide" else 1)
+    return fig
+
+
+def chart_svg(plan: dict[str, Any], name: str, u: Units, size: str, region=None) -> str:
+    """One chart as an ``<svg>`` element (no XML prolog)."""
+    import matplotlib
+
+    with matplotlib.rc_context(_rc(size)):
+        if name == "route":
+            fig = route_chart(plan, u, size, region)
+        else:
+            fig = {"elevation": elevation_chart, "velocity": velocity_chart, "soc": soc_chart,
+                   "co2": co2_chart}[name](plan, u, size)
+    return render(fig, size, prefix=f"{name}-{size}-")

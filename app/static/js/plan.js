@@ -1,0 +1,272 @@
+// The plan page: a Leaflet map of the region's own roads (vector GeoJSON from this server, no
+// tiles), origin/destination/via by click, drag or typing, POST /v1/plans as a job with
+// progress, then the route, the results table and the charts. No inline script or style
+// anywhere (the page runs under script-src 'self'; style-src 'self').
+"use strict";
+
+(function () {
+  const $ = (sel) => document.querySelector(sel);
+  const form = $("#plan-form");
+  const regionSel = $("#region");
+  const status = $("#status");
+  const bar = $("#progress");
+  const M_PER_MI = 1609.344, L_PER_GAL = 3.785411784, KG_PER_LB = 0.45359237;
+  const ROAD_STYLE = {
+    major: { color: "#7d7d7d", weight: 2.4 }, secondary: { color: "#9d9d9d", weight: 1.5 },
+    minor: { color: "#c4c4c4", weight: 0.9 }, service: { color: "#d9d9d9", weight: 0.6 },
+  };
+  const state = { origin: null, destination: null, via: [], plan: null };
+  let map, roadsLayer, routeLayer, markers = [];
+
+  function setStatus(text, isError) {
+    status.textContent = text;
+    status.classList.toggle("error", Boolean(isError));
+  }
+
+  function fmtPoint(p) { return p ? `${p[0].toFixed(5)}, ${p[1].toFixed(5)}` : ""; }
+
+  function parsePoint(text) {
+    const parts = text.split(",").map((s) => s.trim()).filter((s) => s.length);
+    if (parts.length !== 2) return null;
+    const lat = Number(parts[0]), lon = Number(parts[1]);
+    if (!Number.isFinite(lat) || !Number.isFinite(lon) || Math.abs(lat) > 90 || Math.abs(lon) > 180) return null;
+    return [lat, lon];
+  }
+
+  function regionBounds() {
+    const b = regionSel.selectedOptions[0].dataset.bounds.split(",").map(Number);
+    return L.latLngBounds([b[1], b[0]], [b[3], b[2]]);
+  }
+
+  function clickMode() { return form.querySelector("input[name=clickmode]:checked").value; }
+  function setClickMode(v) { form.querySelector(`#mode-${v}`).checked = true; }
+
+  function pin(kind, label) {
+    return L.divIcon({ className: `pin pin-${kind}`, html: label, iconSize: [24, 24], iconAnchor: [12, 12] });
+  }
+
+  function syncInputs() {
+    $("#origin").value = fmtPoint(state.origin);
+    $("#destination").value = fmtPoint(state.destination);
+    $("#via").value = state.via.map(fmtPoint).join("\n");
+  }
+
+  function drawMarkers() {
+    markers.forEach((m) => m.remove());
+    markers = [];
+    const add = (p, kind, label, title, onMove) => {
+      const m = L.marker(p, { icon: pin(kind, label), draggable: true, keyboard: true, title: title, alt: title });
+      m.on("dragend", () => { const ll = m.getLatLng(); onMove([ll.lat, ll.lng]); syncInputs(); });
+      m.addTo(map);
+      markers.push(m);
+    };
+    if (state.origin) add(state.origin, "origin", "A", "origin", (p) => { state.origin = p; });
+    state.via.forEach((p, i) => add(p, "via", String(i + 1), `via ${i + 1}`, (q) => { state.via[i] = q; }));
+    if (state.destination) add(state.destination, "destination", "B", "destination", (p) => { state.destination = p; });
+  }
+
+  function setPoint(p) {
+    const mode = clickMode();
+    if (mode === "origin") { state.origin = p; setClickMode(state.destination ? "via" : "destination"); }
+    else if (mode === "destination") { state.destination = p; setClickMode("via"); }
+    else { state.via.push(p); }
+    syncInputs();
+    drawMarkers();
+  }
+
+  function readInputs() {
+    const o = $("#origin").value.trim(), d = $("#destination").value.trim();
+    state.origin = o ? parsePoint(o) : null;
+    state.destination = d ? parsePoint(d) : null;
+    state.via = $("#via").value.split("\n").map((s) => s.trim()).filter((s) => s).map(parsePoint);
+    const bad = [];
+    if (o && !state.origin) bad.push("origin");
+    if (d && !state.destination) bad.push("destination");
+    if (state.via.some((p) => !p)) bad.push("a via point");
+    state.via = state.via.filter((p) => p);
+    drawMarkers();
+    return bad;
+  }
+
+  async function loadRoads() {
+    const name = regionSel.value;
+    const opt = regionSel.selectedOptions[0];
+    map.attributionControl.setPrefix('<a href="https://leafletjs.com" title="A JavaScript library for interactive maps">Leaflet</a>');
+    if (roadsLayer) { roadsLayer.remove(); roadsLayer = null; }
+    map.fitBounds(regionBounds());
+    setStatus(`Loading the roads of ${name}…`);
+    try {
+      const r = await fetch(`/v1/regions/${encodeURIComponent(name)}/roads.geojson`);
+      if (!r.ok) throw new Error(`roads: HTTP ${r.status}`);
+      const gj = await r.json();
+      if (regionSel.value !== name) return; // the user switched region meanwhile
+      roadsLayer = L.geoJSON(gj, {
+        style: (f) => ROAD_STYLE[f.properties.group] || ROAD_STYLE.minor,
+        interactive: false, attribution: opt.dataset.attribution,
+      }).addTo(map);
+      roadsLayer.bringToBack();
+      $("#attribution-note").textContent = `Map data of ${name}: ${opt.dataset.attribution}. ` +
+        "Roads drawn from the region's own graph (no map tiles); map library Leaflet (BSD-2-Clause), served by this app.";
+      setStatus("");
+    } catch (e) {
+      setStatus(`Could not load the roads: ${e.message}`, true);
+    }
+  }
+
+  function body() {
+    const strategies = Array.from(form.querySelectorAll("input[name=strategies]:checked")).map((x) => x.value);
+    const b = {
+      origin: { lat_deg: state.origin[0], lon_deg: state.origin[1] },
+      destination: { lat_deg: state.destination[0], lon_deg: state.destination[1] },
+      via: state.via.map((p) => ({ lat_deg: p[0], lon_deg: p[1] })),
+      region: regionSel.value, vehicle: $("#vehicle").value, strategies: strategies,
+      route_cost: $("#route_cost").value, driver: $("#driver").value, use_grade: $("#use_grade").checked,
+    };
+    const rt = $("#round_trips").value.trim();
+    if (rt) b.round_trips = Number(rt);
+    form.querySelectorAll("select[data-extra]").forEach((s) => { b[s.name] = s.value; });
+    return b;
+  }
+
+  function problemText(p) {
+    let t = p.detail || p.title || "request failed";
+    if (Array.isArray(p.errors) && p.errors.length) t = p.errors.map((e) => `${e.field}: ${e.message}`).join("\n");
+    return t;
+  }
+
+  const sleep = (ms) => new Promise((res) => setTimeout(res, ms));
+
+  async function submit(ev) {
+    ev.preventDefault();
+    const bad = readInputs();
+    if (bad.length) { setStatus(`Cannot read ${bad.join(", ")}: type "lat, lon" in degrees, e.g. 39.9981, -83.04`, true); return; }
+    if (!state.origin || !state.destination) { setStatus("Set an origin and a destination (click the map or type lat, lon).", true); return; }
+    if (!form.querySelector("input[name=strategies]:checked")) { setStatus("Choose at least one strategy.", true); return; }
+    const button = $("#submit");
+    button.disabled = true;
+    bar.hidden = false; bar.value = 0;
+    setStatus("Submitting…");
+    try {
+      let r = await fetch("/v1/plans", {
+        method: "POST", headers: { "content-type": "application/json", prefer: "respond-async", accept: "application/json" },
+        body: JSON.stringify(body()),
+      });
+      let data = await r.json();
+      if (!r.ok) { setStatus(problemText(data), true); return; }
+      if (r.status === 202) {
+        const jobUrl = data.links.self;
+        while (data.status === "queued" || data.status === "running") {
+          bar.value = data.progress || 0;
+          setStatus(`${data.status}: ${data.stage} (${Math.round(100 * (data.progress || 0))} %)`);
+          await sleep(400);
+          r = await fetch(jobUrl, { headers: { accept: "application/json" } });
+          data = await r.json();
+          if (!r.ok) { setStatus(problemText(data), true); return; }
+        }
+        if (data.status !== "succeeded") { setStatus(problemText(data.error || {}), true); return; }
+        bar.value = 1;
+        r = await fetch(data.links.plan, { headers: { accept: "application/json" } });
+        data = await r.json();
+        if (!r.ok) { setStatus(problemText(data), true); return; }
+      }
+      state.plan = data;
+      const country = regionSel.selectedOptions[0].dataset.country;
+      if (!$("#units").dataset.touched) $("#units").value = country === "US" ? "us" : "si";
+      showPlan();
+      $("#result").scrollIntoView({ block: "start" });
+      setStatus(`Planned in ${data.timings_s && data.timings_s.total ? data.timings_s.total.toFixed(1) + " s" : "—"}.`);
+    } catch (e) {
+      setStatus(`The request failed: ${e.message}`, true);
+    } finally {
+      button.disabled = false;
+      bar.hidden = true;
+    }
+  }
+
+  function cell(tag, text, cls) {
+    const c = document.createElement(tag);
+    c.textContent = text;
+    if (cls) c.className = cls;
+    return c;
+  }
+
+  function fmt(x, digits) { return x === null || x === undefined ? "n/a" : Number(x).toFixed(digits); }
+
+  function showPlan() {
+    const p = state.plan, us = $("#units").value === "us";
+    const dist = (m) => (us ? m / M_PER_MI : m / 1000), dUnit = us ? "mi" : "km";
+    if (routeLayer) routeLayer.remove();
+    routeLayer = L.geoJSON(p.route.geojson, { style: { color: "#1f5fbf", weight: 5, opacity: 0.9 } }).addTo(map);
+    map.fitBounds(routeLayer.getBounds(), { padding: [30, 30] });
+    $("#result").hidden = false;
+    $("#result-title").textContent = `Plan ${p.id}`;
+    const rt = p.trip.round_trips ? `, ${p.trip.round_trips} round trips` : "";
+    $("#result-summary").textContent = `Route ${fmt(dist(p.route.length_m), 2)} ${dUnit} by ${p.route.cost}; ` +
+      `trip ${fmt(dist(p.trip.distance_m), 2)} ${dUnit}, ${fmt(p.trip.duration_s / 60, 1)} min${rt}. ` +
+      `Grade: ${p.elevation.grade_source === "none" ? "no elevation data for this region (flat)" : p.elevation.grade_source}.`;
+    const head = $("#result-table thead"), tbody = $("#result-table tbody");
+    head.replaceChildren(); tbody.replaceChildren();
+    const tr = document.createElement("tr");
+    ["strategy", `CO2 [g/${dUnit}]`, `CO2 [${us ? "lb" : "kg"}]`, `fuel [${us ? "gal" : "L"}]`, "grid [kWh]", "SOC end"]
+      .forEach((h) => { const th = cell("th", h); th.scope = "col"; tr.append(th); });
+    head.append(tr);
+    const names = Object.keys(p.strategies);
+    const best = names.reduce((a, b) => ((p.strategies[b].co2_g ?? Infinity) < (p.strategies[a].co2_g ?? Infinity) ? b : a));
+    names.forEach((n) => {
+      const s = p.strategies[n], row = document.createElement("tr");
+      if (n === best) row.className = "best";
+      const th = cell("th", n); th.scope = "row"; row.append(th);
+      const rate = s.co2_g_per_mi == null ? null : (us ? s.co2_g_per_mi : s.co2_g_per_mi * 1000 / M_PER_MI);
+      const mass = s.co2_g == null ? null : (us ? s.co2_g / 1000 / KG_PER_LB : s.co2_g / 1000);
+      const fuel = s.fuel_gal == null ? null : (us ? s.fuel_gal : s.fuel_gal * L_PER_GAL);
+      [fmt(rate, 1), fmt(mass, 2), fmt(fuel, 3), fmt(s.grid_energy_kwh, 2), fmt(s.soc_final, 3)]
+        .forEach((v) => row.append(cell("td", v)));
+      tbody.append(row);
+    });
+    const links = $("#result-links");
+    links.replaceChildren();
+    const units = us ? "us" : "si";
+    const link = (href, text) => { const a = document.createElement("a"); a.href = href; a.textContent = text; return a; };
+    links.append(link(`${p.links.report}?units=${units}`, "Report"), " · ", link(p.links.self, "JSON"), " · ",
+      link(`${p.links.self}?format=csv`, "results CSV"), " · ", link(p.links.route, "GeoJSON"), " · traces (CSV): ");
+    names.forEach((n, i) => { if (i) links.append(", "); links.append(link(p.links.traces[n], n)); });
+    const charts = $("#result-charts");
+    charts.replaceChildren();
+    const captions = { soc: "State of charge against distance, with SOC_ref", co2: "CO2 per distance by strategy",
+      elevation: "Elevation and grade", velocity: "Predicted velocity" };
+    ["soc", "co2", "elevation", "velocity"].forEach((c) => {
+      const fig = document.createElement("figure");
+      fig.className = "chart";
+      fig.append(cell("figcaption", captions[c]));
+      const img = document.createElement("img");
+      img.src = `/v1/plans/${p.id}/plots/${c}.svg?units=${units}&size=${charts.clientWidth < 600 ? "narrow" : "wide"}`;
+      img.alt = `${c} chart of plan ${p.id}`;
+      img.loading = "lazy";
+      fig.append(img);
+      charts.append(fig);
+    });
+  }
+
+  function init() {
+    map = L.map("map", { preferCanvas: true, keyboard: true, zoomSnap: 0.25 });
+    map.fitBounds(regionBounds());
+    map.on("click", (e) => setPoint([e.latlng.lat, e.latlng.lng]));
+    regionSel.addEventListener("change", () => {
+      state.origin = null; state.destination = null; state.via = [];
+      syncInputs(); drawMarkers(); setClickMode("origin");
+      if (routeLayer) { routeLayer.remove(); routeLayer = null; }
+      loadRoads();
+    });
+    ["#origin", "#destination", "#via"].forEach((s) => $(s).addEventListener("change", readInputs));
+    $("#use-centre").addEventListener("click", () => { const c = map.getCenter(); setPoint([c.lat, c.lng]); });
+    $("#clear-points").addEventListener("click", () => {
+      state.origin = null; state.destination = null; state.via = []; syncInputs(); drawMarkers(); setClickMode("origin");
+    });
+    $("#units").addEventListener("change", () => { $("#units").dataset.touched = "1"; if (state.plan) showPlan(); });
+    form.addEventListener("submit", submit);
+    loadRoads();
+  }
+
+  if (document.readyState === "loading") document.addEventListener("DOMContentLoaded", init);
+  else init();
+})();
