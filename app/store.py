@@ -145,7 +145,7 @@ class Store:
         if row is None:
             return None
         job = dict(row)
-        job.pop("request_json")
+        job["request"] = json.loads(job.pop("request_json"))
         err = job.pop("error_json")
         job["error"] = json.loads(err) if err else None
         return job

@@ -82,7 +82,7 @@ def plan_out(plan_id: str, created_at: float, plan: dict[str, Any]) -> dict[str,
 def job_out(job: dict[str, Any]) -> dict[str, Any]:
     links: dict[str, Any] = {"self": f"/v1/jobs/{job['id']}", "job": f"/v1/jobs/{job['id']}"}
     if job["status"] == "succeeded":
-        links = plan_links(job["id"]) | links
+        links = plan_links(job["id"], (job.get("request") or {}).get("strategies") or ()) | links
     out = {k: job[k] for k in ("id", "kind", "status", "stage", "progress", "error")}
     return out | {"created_at": iso(job["created_at"]), "updated_at": iso(job["updated_at"]), "links": links}
 

@@ -157,9 +157,10 @@ def route_chart(plan: dict[str, Any], u: Units, size: str, region=None):
 
 def elevation_chart(plan: dict[str, Any], u: Units, size: str):
     e = plan["elevation"]
-    fig = _figure(size)
+    no_dem = e.get("grade_source", "none") == "none"
+    fig = _figure(size, (FIGSIZE[size][0], 1.5) if no_dem else None)  # a message needs no chart's height
     ax = fig.add_subplot()
-    if e.get("grade_source", "none") == "none":
+    if no_dem:
         ax.set_axis_off()
         ax.text(0.5, 0.58, "No elevation data for this region", ha="center", va="center",
                 fontsize=FONT_PT[size] + 3, transform=ax.transAxes)

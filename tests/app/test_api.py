@@ -61,12 +61,14 @@ def test_metrics_prometheus_text(client, short_plan):
     assert "phev_jobs_pending 0" in text
 
 
-@pytest.mark.parametrize("page,asset", [("/docs", "swagger-ui-bundle.js"), ("/redoc", "redoc.standalone.js")])
+@pytest.mark.parametrize("page,asset", [("/docs", "/static-offline-docs/swagger-ui-bundle.js"),
+                                        ("/redoc", "/docs-assets/redoc.standalone.js")])
 def test_docs_served_offline(client, page, asset):
     html = client.get(page).text
-    assert f"/static-offline-docs/{asset}" in html
+    assert asset in html
     assert "cdn." not in html and "fonts.googleapis" not in html
-    assert client.get(f"/static-offline-docs/{asset}").status_code == 200
+    r = client.get(asset)
+    assert r.status_code == 200 and "cdn.redoc.ly" not in r.text
 
 
 def test_openapi_example_of_plan_request_runs(client):
@@ -244,11 +246,11 @@ def test_report_page(client, short_plan):
     r = client.get(f"/v1/plans/{pid}/report")
     assert r.status_code == 200 and r.headers["content-type"].startswith("text/html")
     html = r.text
-    assert f"Trip plan {pid}" in html and html.count("<svg") == 5
-    assert "<script" not in html and "@font-face" not in html and "@import" not in html
+    assert f"Trip plan {pid}" in html and html.count("<svg") == 10  # each chart at desktop and phone size
+    assert "<script" not in html and "<style" not in html and "style=" not in html and "@import" not in html
     assert 'href="http' not in html and 'src="http' not in html and "url(http" not in html
     for name in ("ev_cs", "aecms"):
-        assert f"<th scope=row>{name}</th>" in html
+        assert f'<th scope="row">{name}</th>' in html
     assert "SOC_ref" in html and "Kenny Road" in html
 
 

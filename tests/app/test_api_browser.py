@@ -81,7 +81,7 @@ def test_docs_try_it_out_then_report(page, live_server):
     expect(table.locator("tbody tr")).to_have_count(2)
     expect(table.locator("tbody th").first).to_have_text("ev_cs")
     for name in ("route", "elevation", "velocity", "soc", "co2"):
-        svg = page.locator(f"#plot-{name} svg")
+        svg = page.locator(f"#plot-{name} .chart-wide svg")
         expect(svg).to_be_visible()
         box = svg.bounding_box()
         assert box and box["width"] > 200 and box["height"] > 100, (name, box)

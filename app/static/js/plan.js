@@ -16,7 +16,7 @@
     minor: { color: "#c4c4c4", weight: 0.9 }, service: { color: "#d9d9d9", weight: 0.6 },
   };
   const state = { origin: null, destination: null, via: [], plan: null };
-  let map, roadsLayer, routeLayer, markers = [];
+  let map, roadsLayer, routeLayer, svgRenderer, markers = [];
 
   function setStatus(text, isError) {
     status.textContent = text;
@@ -105,6 +105,7 @@
         interactive: false, attribution: opt.dataset.attribution,
       }).addTo(map);
       roadsLayer.bringToBack();
+      document.body.dataset.roads = name; // loaded (the browser test waits for it)
       $("#attribution-note").textContent = `Map data of ${name}: ${opt.dataset.attribution}. ` +
         "Roads drawn from the region's own graph (no map tiles); map library Leaflet (BSD-2-Clause), served by this app.";
       setStatus("");
@@ -196,7 +197,10 @@
     const p = state.plan, us = $("#units").value === "us";
     const dist = (m) => (us ? m / M_PER_MI : m / 1000), dUnit = us ? "mi" : "km";
     if (routeLayer) routeLayer.remove();
-    routeLayer = L.geoJSON(p.route.geojson, { style: { color: "#1f5fbf", weight: 5, opacity: 0.9 } }).addTo(map);
+    // the route in SVG (one element, styled and testable); the many roads stay on the canvas
+    routeLayer = L.geoJSON(p.route.geojson, {
+      renderer: svgRenderer, style: { color: "#1f5fbf", weight: 5, opacity: 0.9, className: "route-line" },
+    }).addTo(map);
     map.fitBounds(routeLayer.getBounds(), { padding: [30, 30] });
     $("#result").hidden = false;
     $("#result-title").textContent = `Plan ${p.id}`;
@@ -249,6 +253,7 @@
 
   function init() {
     map = L.map("map", { preferCanvas: true, keyboard: true, zoomSnap: 0.25 });
+    svgRenderer = L.svg({ padding: 0.5 });
     map.fitBounds(regionBounds());
     map.on("click", (e) => setPoint([e.latlng.lat, e.latlng.lng]));
     regionSel.addEventListener("change", () => {
