@@ -99,8 +99,6 @@ def _scale_bar(ax, u: Units, lon0: float, lon1: float, lat: float) -> None:
 
 def route_chart(plan: dict[str, Any], u: Units, size: str, region=None):
     """The route over the surrounding roads of its region (drawn from the region's graph)."""
-    from matplotlib.collections import LineCollection
-
     fig = _figure(size, ROUTE_FIGSIZE[size])
     ax = fig.add_subplot()
     coords = np.asarray(plan["route"]["geojson"]["geometry"]["coordinates"], dtype=float)
@@ -121,11 +119,14 @@ def route_chart(plan: dict[str, Any], u: Units, size: str, region=None):
 
         tol = max(1.0, 2 * half_w * 111_000 / 1500)  # about a pixel
         lines = road_lines(region.graph, ("service", "minor", "secondary", "major"), tol, box)
+        labelled = next((g for g in ("major", "secondary", "minor", "service") if lines.get(g)), None)
         for g, parts in lines.items():
-            if parts:
+            if parts:  # one line per group, NaN between roads: one SVG path, not thousands
                 color, lw = ROAD_STYLE[g]
-                ax.add_collection(LineCollection(parts, colors=color, linewidths=lw, zorder=1,
-                                                 label="roads (OpenStreetMap)" if g == "major" else None))
+                gap = np.full((1, 2), np.nan)
+                xy = np.concatenate([q for part in parts for q in (part, gap)])
+                ax.plot(xy[:, 0], xy[:, 1], color=color, lw=lw, zorder=1, solid_capstyle="round",
+                        label="roads (OpenStreetMap)" if g == labelled else None)
     ax.plot(lon, lat, color="white", lw=6, zorder=3, solid_capstyle="round")
     ax.plot(lon, lat, color="#1f5fbf", lw=3.2, zorder=4, solid_capstyle="round",
             label=f"route by {plan['route']['cost']}, {u.distance_of(plan['route']['length_m']):.2f} {u.distance}")

@@ -96,6 +96,21 @@ def _rows(plan: dict[str, Any], u: Units) -> list[dict[str, Any]]:
     return rows
 
 
+def derived_co2_basis(plan: dict[str, Any]) -> str | None:
+    """The CO2 factors the plan used, read back from its own totals (fuel CO2 / fuel volume,
+    grid CO2 / wall energy), when the plan does not state them itself."""
+    fuel = next(((s["fuel_co2_g"] / s["fuel_gal"]) for s in plan["strategies"].values()
+                 if (s.get("fuel_gal") or 0) > 1e-6 and s.get("fuel_co2_g") is not None), None)
+    grid = next(((s["grid_co2_g"] / s["grid_energy_kwh"]) for s in plan["strategies"].values()
+                 if (s.get("grid_energy_kwh") or 0) > 1e-6 and s.get("grid_co2_g") is not None), None)
+    parts = []
+    if fuel is not None:
+        parts.append(f"fuel {fuel / 1000:.2f} kg CO2 per gallon burned")
+    if grid is not None:
+        parts.append(f"grid {grid:.0f} g CO2 per kWh drawn at the wall to recharge what the trip used")
+    return ("CO2 counts " + " and ".join(parts) + " (thesis 3.3).") if parts else None
+
+
 def report_context(plan_id: str, created_at: float, plan: dict[str, Any], svgs: dict[tuple[str, str], str],
                    u: Units) -> dict[str, Any]:
     r, trip = plan["route"], plan["trip"]
@@ -109,7 +124,7 @@ def report_context(plan_id: str, created_at: float, plan: dict[str, Any], svgs: 
         "rows": _rows(plan, u), "best": best, "figures": figures, "soc_ref_text": SOC_REF_TEXT,
         "other_units": "us" if u.system == "si" else "si",
         "no_dem": plan["elevation"].get("grade_source", "none") == "none",
-        "co2_basis": plan.get("co2_basis"), "charge_depletion": plan.get("charge_depletion"),
+        "co2_basis": plan.get("co2_basis") or derived_co2_basis(plan), "charge_depletion": plan.get("charge_depletion"),
         "base": f"/v1/plans/{plan_id}",
     }
 
