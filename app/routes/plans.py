@@ -11,6 +11,7 @@ from __future__ import annotations
 import base64
 import binascii
 import datetime as dt
+from functools import partial
 from typing import Annotated, Any, Literal
 
 from fastapi import APIRouter, Header, Query, Request, Response
@@ -21,8 +22,7 @@ from app import http_cache
 from app.deps import Services, ServicesDep
 from app.problems import ApiProblem
 from app.routes import ERRORS
-from app.schemas import JobOut, PlanList, PlanOut, PlanRequest, RouteFeature
-from app.services.jobs import run_plan
+from app.schemas import JobOut, PlanList, PlanOut, PlanRequest, ProgressRequest, RouteFeature
 from app.services.preflight import preflight_plan
 from app.store import new_id
 
@@ -63,7 +63,8 @@ def plan_links(plan_id: str, strategies: list[str] | tuple[str, ...] = ()) -> di
     base = f"/v1/plans/{plan_id}"
     traces = {s: f"{base}/trace.csv?strategy={s}" for s in strategies}
     links: dict[str, Any] = {"self": base, "plan": base, "report": f"{base}/report", "route": f"{base}/route.geojson",
-                             "route_geojson": f"{base}/route.geojson", "job": f"/v1/jobs/{plan_id}"}
+                             "route_geojson": f"{base}/route.geojson", "job": f"/v1/jobs/{plan_id}",
+                             "progress": f"{base}/progress", "revisions": f"{base}/revisions"}
     if traces:
         links["trace"] = next(iter(traces.values()))
         links["traces"] = traces
@@ -88,34 +89,23 @@ def job_out(job: dict[str, Any]) -> dict[str, Any]:
 
 
 def _record(svc: Services, fut) -> None:
-    """Metrics of a finished plan computation (sync or job)."""
+    """Metrics of a finished plan computation (sync or job); the runner records crashes in the store."""
 
     def done(f) -> None:
-        try:
-            res = f.result()
-        except Exception as exc:  # a crashed worker: the job must not read as running forever
-            from app.services.jobs import WORKER_CRASHED
-            from app.store import interrupted_problem
-
-            job_id = getattr(f, "job_id", None)
-            if svc.runner.stopping:  # the server is stopping and terminated the worker
-                problem = interrupted_problem()
-            else:
-                svc.metrics.jobs.inc("crashed")
-                problem = WORKER_CRASHED | {"detail": f"{WORKER_CRASHED['detail']} ({exc!r})"}
-            if job_id:
-                try:
-                    svc.store.fail_job(job_id, problem)
-                except Exception:  # noqa: BLE001
-                    pass
+        if f.cancelled():
             return
+        if f.exception() is not None:
+            if not svc.runner.stopping:
+                svc.metrics.jobs.labels("crashed").inc()
+            return
+        res = f.result()
         if res.get("ok"):
-            svc.metrics.jobs.inc("succeeded")
+            svc.metrics.jobs.labels("succeeded").inc()
             for stage, t in (res["plan"].get("timings_s") or {}).items():
                 if t is not None:
-                    svc.metrics.stages.observe(float(t), stage)
+                    svc.metrics.stages.labels(stage).observe(float(t))
         else:
-            svc.metrics.jobs.inc("failed")
+            svc.metrics.jobs.labels("failed").inc()
 
     fut.add_done_callback(done)
 
@@ -154,9 +144,9 @@ async def create_plan(
     request = body.model_dump(mode="json")
     est = await run_in_threadpool(preflight_plan, body.origin.pair(), body.destination.pair(), options, s)
     job_id = new_id()
-    await run_in_threadpool(svc.store.create_job, job_id, "plan", request)
-    fut = svc.runner.submit(run_plan, str(s.store_file), job_id, request, options)
-    fut.job_id = job_id  # type: ignore[attr-defined]
+    await run_in_threadpool(partial(svc.store.create_job, job_id, "plan", request, owner=svc.runner.instance,
+                                    lease_s=s.job_lease_s))
+    fut = svc.runner.submit_plan(job_id, request, options, attempt=1)
     _record(svc, fut)
     as_job = (prefer is not None and "respond-async" in prefer.lower()) or est.dp_cells > s.job_threshold_cells
     if as_job:
@@ -284,6 +274,24 @@ async def get_plan(
     return JSONResponse(body, headers=headers)
 
 
+@router.delete("/plans/{plan_id}", tags=["plans"], status_code=204, summary="Delete a stored plan",
+               responses={204: {"description": "Deleted (the plan and its job)"}, 409: ERRORS[409]})
+async def delete_plan(plan_id: str, svc: ServicesDep) -> Response:
+    """Delete the plan and its job record. A plan whose job is still queued or running answers
+    409 (its worker would store it again): wait for the job, then delete. Deleting is final;
+    `PHEV_PLAN_RETENTION_DAYS` deletes old plans on its own."""
+    job = await run_in_threadpool(svc.store.get_job, plan_id)
+    if job is not None and job["status"] in ("queued", "running"):
+        raise ApiProblem(409, "job-unfinished", "Job still running",
+                         f"plan {plan_id!r} is still {job['status']}; delete it once /v1/jobs/{plan_id} has finished",
+                         job=f"/v1/jobs/{plan_id}")
+    if not await run_in_threadpool(svc.store.delete_plan, plan_id):
+        raise _not_found("plan", plan_id)
+    for key in [k for k in svc.svg_cache if k[0] == plan_id]:
+        svc.svg_cache.pop(key, None)
+    return Response(status_code=204)
+
+
 @router.get("/plans/{plan_id}/route.geojson", tags=["plans"], response_model=RouteFeature,
             summary="The plan's route as a GeoJSON Feature", operation_id="get_plan_route",
             responses={200: {"content": {"application/geo+json": {}}},
@@ -327,6 +335,55 @@ async def get_plan_trace(
     headers = http_cache.cache_headers(tag, http_cache.IMMUTABLE)
     headers["Content-Disposition"] = f'attachment; filename="plan-{plan_id}-{strategy}.csv"'
     return Response(text, media_type=CSV_MEDIA_TYPE, headers=headers)
+
+
+def _replan(svc: Services, plan_id: str, created: float, plan: dict[str, Any], body: ProgressRequest):
+    from app.services.replan import ProgressError, plan_context, progress
+
+    ctx = plan_context(plan_id, plan, created)
+    last = svc.store.last_revision(plan_id)
+    last_m = float((last or {}).get("position", {}).get("distance_m") or 0.0)
+    try:
+        rev = progress(ctx, soc=body.soc, time_s=body.time_s, lat_deg=body.lat_deg, lon_deg=body.lon_deg,
+                       distance_m=body.distance_m, speed_mps=body.speed_mps, last_distance_m=last_m,
+                       horizon_m=body.horizon_m)
+    except ProgressError as exc:
+        raise ApiProblem(422, "invalid-progress", "Progress report does not fit the plan", str(exc)) from None
+    n, now = svc.store.add_revision(plan_id, body.model_dump(mode="json"), rev)
+    return {"plan_id": plan_id, "revision": n, "created_at": now,
+            "links": {"self": f"/v1/plans/{plan_id}/revisions/{n}", "plan": f"/v1/plans/{plan_id}",
+                      "revisions": f"/v1/plans/{plan_id}/revisions"}, **rev}
+
+
+@router.post("/plans/{plan_id}/progress", tags=["plans"], status_code=201,
+             summary="Report the vehicle's position, SOC and time; get the plan for the rest of the trip")
+async def post_progress(plan_id: str, body: ProgressRequest, svc: ServicesDep, response: Response):
+    """The rest of the route from the snapped position (re-routed when off the route), the SOC
+    reference from the current SOC to the floor (thesis eq. 4.6), the equivalence factor of the
+    charge-depletion plan for the rest, and the eco velocity ahead; stored as the plan's next
+    revision (`GET /v1/plans/{id}/revisions`)."""
+    created, plan = await load_plan(svc, plan_id)
+    out = await run_in_threadpool(_replan, svc, plan_id, created, plan, body)
+    response.headers["Location"] = out["links"]["self"]
+    return out
+
+
+@router.get("/plans/{plan_id}/revisions", tags=["plans"], summary="Every re-plan of a plan, oldest first")
+async def get_revisions(plan_id: str, svc: ServicesDep):
+    await load_plan(svc, plan_id)
+    revs = await run_in_threadpool(svc.store.list_revisions, plan_id)
+    return {"plan_id": plan_id, "count": len(revs), "revisions": revs}
+
+
+@router.get("/plans/{plan_id}/revisions/{revision}", tags=["plans"], summary="One re-plan of a plan")
+async def get_revision(plan_id: str, revision: int, svc: ServicesDep):
+    await load_plan(svc, plan_id)
+    revs = await run_in_threadpool(svc.store.list_revisions, plan_id)
+    for r in revs:
+        if r["revision"] == revision:
+            return {"plan_id": plan_id, **r}
+    raise ApiProblem(404, "unknown-revision", "Unknown revision",
+                     f"plan {plan_id!r} has {len(revs)} revision(s); no revision {revision}")
 
 
 @router.get("/jobs/{job_id}", tags=["jobs"], response_model=JobOut, summary="Status of a background plan",

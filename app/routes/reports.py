@@ -17,7 +17,7 @@ from app import http_cache
 from app.deps import Services, ServicesDep
 from app.routes import ERRORS
 from app.routes.plans import load_plan
-from app.services.reports import PLOTS, SIZES, plan_units, plot_svg, report_html
+from app.services.reports import SIZES, plan_units, plot_svg, report_html, report_plots
 
 router = APIRouter(prefix="/v1/plans", tags=["reports"], responses={k: ERRORS[k] for k in (404, 422, 500)})
 
@@ -52,7 +52,7 @@ async def get_report(plan_id: str, svc: ServicesDep, request: Request, units: Un
         return http_cache.not_modified(tag, http_cache.RENDERED)
 
     def render() -> str:
-        svgs = {(n, s): _svg(svc, plan_id, plan, n, u, s) for n in PLOTS for s in SIZES}
+        svgs = {(n, s): _svg(svc, plan_id, plan, n, u, s) for n in report_plots(plan) for s in SIZES}
         return report_html(plan_id, created, plan, svgs, u)
 
     return HTMLResponse(await run_in_threadpool(render), headers=http_cache.cache_headers(tag, http_cache.RENDERED))
@@ -61,7 +61,7 @@ async def get_report(plan_id: str, svc: ServicesDep, request: Request, units: Un
 @router.get("/{plan_id}/plots/{name}.svg", summary="One chart of the plan as SVG", operation_id="get_plot",
             response_class=Response,
             responses={200: {"content": {"image/svg+xml": {"schema": {"type": "string"}}}}, **NOT_MODIFIED})
-async def get_plot(plan_id: str, name: Literal["route", "elevation", "velocity", "soc", "co2"], svc: ServicesDep,
+async def get_plot(plan_id: str, name: Literal["route", "elevation", "velocity", "soc", "co2", "eco"], svc: ServicesDep,
                    request: Request, units: UnitsQuery = None,
                    size: Annotated[Literal["wide", "narrow"], Query(description="desktop or phone layout")] = "wide"):
     _, plan = await load_plan(svc, plan_id)

@@ -22,7 +22,7 @@ import numpy as np
 
 from app.services.units import Units
 
-PLOTS = ("route", "elevation", "velocity", "soc", "co2")
+PLOTS = ("route", "elevation", "velocity", "soc", "co2", "eco")
 SIZES = ("wide", "narrow")
 # figure size [in] and base font size [pt] (1 pt = 1 SVG unit; see the module docstring)
 FIGSIZE = {"wide": (10.0, 3.9), "narrow": (4.9, 4.3)}
@@ -259,6 +259,44 @@ def co2_chart(plan: dict[str, Any], u: Units, size: str):
     return fig
 
 
+def eco_chart(plan: dict[str, Any], u: Units, size: str):
+    """Predicted and eco speed against distance, with the posted limit and the stops (the eco
+    velocity of the plan, when it has one)."""
+    eco = plan.get("eco")
+    fig = _figure(size, None if eco else (FIGSIZE[size][0], 1.5))
+    ax = fig.add_subplot()
+    if not eco:
+        ax.set_axis_off()
+        ax.text(0.5, 0.5, "No eco velocity in this plan (plan with eco_velocity)", ha="center", va="center",
+                transform=ax.transAxes)
+        return fig
+    ch = eco["chart"]
+
+    def dist(xs):
+        return np.asarray(xs, dtype=float) / u.m_per_distance
+
+    def speed(xs):
+        return np.asarray(xs, dtype=float) / u.mps_per_speed
+
+    ax.step(dist(ch["speed_limit"]["distance_m"]), speed(ch["speed_limit"]["speed_mps"]), where="post", color="#999",
+            lw=1.0, label="speed limit")
+    ax.plot(dist(ch["predicted"]["distance_m"]), speed(ch["predicted"]["speed_mps"]), color=COLORS[0], lw=1.0,
+            label=f"predicted ({eco['predicted_time_s'] / 60:.1f} min)")
+    ax.plot(dist(ch["eco"]["distance_m"]), speed(ch["eco"]["speed_mps"]), color=COLORS[2], lw=1.3, ls=(0, (5, 1.5)),
+            label=f"eco ({eco['eco_time_s'] / 60:.1f} min)")
+    if ch.get("stop_distance_m"):
+        ax.plot(dist(ch["stop_distance_m"]), np.zeros(len(ch["stop_distance_m"])), "v", color=COLORS[1], ms=6,
+                label="stop", clip_on=False)
+    ax.set_xlabel(f"distance [{u.distance}]")
+    ax.set_ylabel(f"speed [{u.speed}]")
+    ax.set_ylim(bottom=0)
+    saved = ", ".join(f"{n} {v['percent']:.1f} %" for n, v in eco.get("co2_saved", {}).items()
+                      if v.get("percent") is not None)
+    ax.set_title(f"time slack {eco['time_slack']:g}" + (f"; CO2 saved: {saved}" if saved else ""))
+    ax.legend(loc="upper right", framealpha=0.9, ncols=2 if size == "wide" else 1)
+    return fig
+
+
 def chart_svg(plan: dict[str, Any], name: str, u: Units, size: str, region=None) -> str:
     """One chart as an ``<svg>`` element (no XML prolog)."""
     import matplotlib
@@ -268,5 +306,5 @@ def chart_svg(plan: dict[str, Any], name: str, u: Units, size: str, region=None)
             fig = route_chart(plan, u, size, region)
         else:
             fig = {"elevation": elevation_chart, "velocity": velocity_chart, "soc": soc_chart,
-                   "co2": co2_chart}[name](plan, u, size)
+                   "co2": co2_chart, "eco": eco_chart}[name](plan, u, size)
     return render(fig, size, prefix=f"{name}-{size}-")

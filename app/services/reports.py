@@ -10,7 +10,8 @@ US, SI elsewhere).
 Charts (also served alone at ``/v1/plans/{id}/plots/{name}.svg``): ``route`` (the route over
 the region's roads), ``elevation`` (elevation and grade against distance, or "no elevation
 data"), ``velocity`` (predicted speed against time), ``soc`` (each strategy's SOC against
-distance, with SOC_ref), ``co2`` (CO2 per distance of each strategy, fuel and grid parts).
+distance, with SOC_ref), ``co2`` (CO2 per distance of each strategy, fuel and grid parts),
+``eco`` (predicted and eco speed against distance, when the plan has an eco velocity).
 """
 
 from __future__ import annotations
@@ -30,6 +31,7 @@ CAPTIONS = {
     "velocity": "Predicted velocity",
     "soc": "State of charge against distance",
     "co2": "CO2 per distance by strategy",
+    "eco": "Predicted and eco velocity against distance, with the limits and the stops",
 }
 SOC_REF_TEXT = (
     "SOC_ref is the reference the adaptive strategies track: a straight line from the initial SOC "
@@ -37,7 +39,8 @@ SOC_REF_TEXT = (
     "evenly and reaches its floor as the trip ends. EV/CS ignores it (electric first, then charge "
     "sustaining); DP needs no reference (it optimises the whole trip at once)."
 )
-__all__ = ["PLOTS", "SIZES", "UNIT_SYSTEMS", "UnknownPlotError", "environment", "plot_svg", "report_html"]
+__all__ = ["PLOTS", "SIZES", "UNIT_SYSTEMS", "UnknownPlotError", "environment", "plot_svg", "report_html",
+           "report_plots"]
 
 
 class UnknownPlotError(LookupError):
@@ -68,6 +71,11 @@ def _region(name: str):
 def plan_units(plan: dict[str, Any], system: str | None) -> Units:
     region = _region(plan.get("region", ""))
     return units_for(system, getattr(region, "country", None))
+
+
+def report_plots(plan: dict[str, Any]) -> tuple[str, ...]:
+    """The charts the report shows: the eco velocity only when the plan has one."""
+    return tuple(n for n in PLOTS if n != "eco" or plan.get("eco"))
 
 
 def plot_svg(plan: dict[str, Any], name: str, units: Units, size: str = "wide") -> str:
@@ -117,7 +125,7 @@ def report_context(plan_id: str, created_at: float, plan: dict[str, Any], svgs: 
     roads = " → ".join(dict.fromkeys(i.get("name") or i.get("ref") or "(unnamed)" for i in r["itinerary"]))
     best = min(plan["strategies"].items(), key=lambda kv: kv[1].get("co2_g") or float("inf"))[0]
     figures = [{"name": n, "caption": CAPTIONS[n], "wide": svgs[(n, "wide")], "narrow": svgs[(n, "narrow")]}
-               for n in PLOTS]
+               for n in report_plots(plan)]
     return {
         "plan_id": plan_id, "plan": plan, "u": u, "route": r, "trip": trip, "roads": roads,
         "when": dt.datetime.fromtimestamp(created_at, dt.UTC).strftime("%Y-%m-%d %H:%M UTC"),
