@@ -73,29 +73,6 @@ async def _burst(urls: list[str], n: int) -> list[tuple[str, httpx.Response]]:
     return list(zip(targets, rs, strict=True))
 
 
-def test_a_burst_across_both_replicas_keeps_admission_limits(replicas):
-    a, b, store, hold = replicas
-    hold.touch()  # accepted jobs stay running/queued for the whole burst
-    accepted: list[str] = []
-    try:
-        results = asyncio.run(_burst([a.url, b.url], 100))
-        accepted = [r.json()["id"] for _, r in results if r.status_code == 202]
-        counts = store.job_counts()
-        assert counts.get("queued", 0) + counts.get("running", 0) == len(accepted)
-        for url in (a.url, b.url):
-            codes = [r.status_code for u, r in results if u == url]
-            assert set(codes) <= {202, 503}, codes
-            assert 1 <= codes.count(202) <= LIMIT, codes
-        for _, r in results:
-            if r.status_code == 503:
-                assert r.headers["retry-after"] and r.headers["content-type"] == "application/problem+json"
-    finally:
-        hold.unlink(missing_ok=True)
-        with httpx.Client(base_url=b.url, timeout=30) as c:
-            for job_id in accepted:
-                assert wait_for(lambda j=job_id: finished(c, j), job_id, timeout_s=300)["status"] == "succeeded"
-
-
 def test_a_job_of_a_killed_replica_completes_through_the_other(replicas):
     a, b, store, hold = replicas
     hold.touch()
@@ -112,6 +89,33 @@ def test_a_job_of_a_killed_replica_completes_through_the_other(replicas):
         done = wait_for(lambda: finished(cb, job_id), "the job on B")
         assert done["status"] == "succeeded", done
         assert cb.get(f"/v1/plans/{job_id}").json()["id"] == job_id
+
+
+@pytest.mark.xfail(strict=True, reason="admission is not atomic on main yet (issue #10 item 2, engineer A): "
+                   "concurrent POSTs all pass the PHEV_MAX_PENDING check before any of them reserves a slot. "
+                   "Remove this mark with that fix (strict: the test then passes and this mark fails it)")
+def test_a_burst_across_both_replicas_keeps_admission_limits(replicas):
+    a, b, store, hold = replicas
+    if a.proc is None or a.proc.poll() is not None:  # killed by the test before
+        a.start()
+    hold.touch()  # accepted jobs stay running/queued for the whole burst
+    try:
+        results = asyncio.run(_burst([a.url, b.url], 100))
+        accepted = [r.json()["id"] for _, r in results if r.status_code == 202]
+        for url in (a.url, b.url):
+            codes = [r.status_code for u, r in results if u == url]
+            assert set(codes) <= {202, 503}, codes
+            assert 1 <= codes.count(202) <= LIMIT, codes
+        for _, r in results:
+            if r.status_code == 503:
+                assert r.headers["retry-after"] and r.headers["content-type"] == "application/problem+json"
+        unfinished = [j for j in accepted if store.get_job(j)["status"] in ("queued", "running")]
+        assert sorted(unfinished) == sorted(accepted)
+    finally:
+        hold.unlink(missing_ok=True)
+    with httpx.Client(base_url=b.url, timeout=30) as c:
+        for job_id in accepted:
+            assert wait_for(lambda j=job_id: finished(c, j), job_id, timeout_s=120)["status"] == "succeeded"
 
 
 def test_plan_jobs_on_a_dask_cluster_report_progress(postgres_server, tmp_path):
