@@ -22,7 +22,7 @@ class Services:
     metrics: Metrics
     admission: Admission
     catalogue: dict[str, Any] = field(default_factory=dict)
-    svg_cache: dict[tuple[str, str], str] = field(default_factory=dict)
+    svg_cache: dict[tuple[str, ...], str] = field(default_factory=dict)
     ready: bool = False
 
 
