@@ -82,6 +82,7 @@ import numpy as np
 from simcore import _eco_kernels as K
 from simcore.components import layout as L
 from simcore.cycles import DriveCycle
+from simcore.errors import SimcoreError
 from simcore.powertrain import max_candidates
 from simcore.units import GRAVITY_MPS2
 from simcore.vehicle import Vehicle
@@ -111,8 +112,12 @@ class EcoVelocityError(ValueError):
     """An eco-velocity problem that cannot be set up (the message says what to change)."""
 
 
-class TimeBudgetError(EcoVelocityError):
-    """The time budget is shorter than the fastest profile within the limits."""
+class TimeBudgetError(SimcoreError, EcoVelocityError):
+    """The time budget is shorter than the fastest profile within the limits (a user's error:
+    a larger ``time_slack`` fixes it; :class:`EcoVelocityError` itself is a caller's bug)."""
+
+    problem_type = "eco-time-budget"
+    title = "Time budget too short"
 
 
 @dataclass(frozen=True)

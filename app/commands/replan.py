@@ -7,6 +7,8 @@ import json
 import sys
 from typing import Any
 
+from app.errors import UserError
+
 
 def register(subparsers: Any) -> None:
     from app.commands.plan import latlon
@@ -32,7 +34,7 @@ def register(subparsers: Any) -> None:
     p.set_defaults(func=run)
 
 
-class ReplanError(ValueError):
+class ReplanError(UserError):
     """A bad replan request (unknown plan, SOC out of range)."""
 
 

@@ -31,6 +31,8 @@ from typing import Any
 
 import numpy as np
 
+from app.errors import UserError
+
 #: Farther than this from the trip's polyline [m], the vehicle is off the route (re-routed).
 OFF_ROUTE_M = 50.0
 #: Eco velocity is re-planned over this distance ahead [m] while on the route.
@@ -40,8 +42,11 @@ BACKTRACK_M = 150.0
 _CACHE_SIZE = 8
 
 
-class ProgressError(ValueError):
+class ProgressError(UserError):
     """A progress report that cannot be placed (the message says what to change)."""
+
+    problem_type = "invalid-progress"
+    title = "Progress report cannot be placed"
 
 
 @dataclass

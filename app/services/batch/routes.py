@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import functools
 
+from app.errors import UserError
+
 #: Named routes: (region, [origin, via..., destination]) as (lat_deg, lon_deg).
 NAMED_ROUTES: dict[str, tuple[str, list[tuple[float, float]]]] = {}
 
@@ -30,15 +32,15 @@ def parse_route(name: str) -> tuple[str, list[tuple[float, float]]]:
     if body in named:
         return named[body]
     if ":" not in body:
-        raise ValueError(f"unknown route {name!r}: use one of {', '.join('route:' + k for k in named)} "
+        raise UserError(f"unknown route {name!r}: use one of {', '.join('route:' + k for k in named)} "
                          "or route:<region>:lat,lon;lat,lon[;...]")
     region, pts = body.split(":", 1)
     try:
         points = [tuple(float(x) for x in p.split(",")) for p in pts.split(";") if p.strip()]
     except ValueError:
-        raise ValueError(f"route {name!r}: points must be lat,lon pairs separated by ';'") from None
+        raise UserError(f"route {name!r}: points must be lat,lon pairs separated by ';'") from None
     if len(points) < 2 or any(len(p) != 2 for p in points):
-        raise ValueError(f"route {name!r}: give at least an origin and a destination as lat,lon")
+        raise UserError(f"route {name!r}: give at least an origin and a destination as lat,lon")
     return region, [(p[0], p[1]) for p in points]
 
 
