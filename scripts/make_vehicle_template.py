@@ -9,10 +9,30 @@ from __future__ import annotations
 from pathlib import Path
 
 from simcore.vehicle import VehicleSpec
+from simcore.vehicle_schema import OPTIONAL_SECTIONS
+
+# Example values of the optional sections (shown commented out): the EPA MY2022 Equinox FWD
+# test-car row (tests/simcore/data/epa_2022_equinox_roadload.csv).
+OPTIONAL_EXAMPLES = {
+    "road_load_coastdown": {"a_lbf": 24.35, "b_lbf_per_mph": 0.24, "c_lbf_per_mph2": 0.02291,
+                            "test_weight_lb": 3625.0,
+                            "source": "EPA MY2022 test car list, CHEVROLET EQUINOX FWD 151LXN5350"},
+}
+OPTIONAL_NOTES = {
+    "road_load_coastdown": [
+        "# Road load as EPA coast-down target coefficients instead of body.drag_coefficient and",
+        "# body.rolling_resistance_cr0/_crv_s_m (delete those three keys when you use this section;",
+        "# docs/VEHICLE.md gives the conversion). Uncomment to use:",
+    ],
+}
 
 HEADER = """# Vehicle file template: every key, its unit and its allowed range.
-# Copy challenge_x_phev.toml, change values, keep a source beside each, and load it with
-#   phev-planner simulate --vehicle path/to/your_vehicle.toml
+# Start from a bundled vehicle, change values, keep a source beside each:
+#   phev-planner vehicles new my_vehicle.toml --from challenge_x_phev --set mass_kg=1700
+#   phev-planner vehicles validate my_vehicle.toml
+#   phev-planner simulate --vehicle my_vehicle.toml
+# Map references resolve beside this file, then in the bundled vehicles folder, then by the
+# name of a bundled map (phev-planner vehicles maps lists them); docs/VEHICLE.md has more.
 # Values shown are the Challenge X PHEV's (challenge_x_phev.toml has their sources).
 # Keys end with their unit (_kg, _m, _w, _ohm, _rpm ...); dimensionless keys have none.
 # Unknown or missing keys and values outside the ranges below are errors naming the key.
@@ -50,6 +70,14 @@ def render() -> str:
     out = [HEADER]
     for section, sfield in VehicleSpec.model_fields.items():
         if section in ("id", "name"):
+            continue
+        if section in OPTIONAL_SECTIONS:
+            model = next(a for a in sfield.annotation.__args__ if a is not type(None))  # type: ignore[union-attr]
+            out.append("")
+            out.extend(OPTIONAL_NOTES[section])
+            out.append(f"# [{section}]")
+            for key, field in model.model_fields.items():
+                out.append(f"# {key} = {_toml(OPTIONAL_EXAMPLES[section][key])}  # {field.description}{_range(field)}")
             continue
         out.append(f"\n[{section}]")
         model = sfield.annotation

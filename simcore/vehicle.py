@@ -1,17 +1,17 @@
-"""Vehicle parameters from a TOML file, and the road load of thesis eq. 3.1-3.4.
+"""Vehicles: the SI :class:`Vehicle` handed to the models, built from a vehicle document, and
+the road load of thesis eq. 3.1-3.4.
 
-A vehicle is one TOML file under ``simcore/data/vehicles/`` (keys end with their unit, every
-value carries its source) plus component maps as CSV files beside it. :func:`load_vehicle`
-validates the file once with pydantic (``extra="forbid"``: a typo fails loudly, naming the
-key; a value outside its physical range fails naming the key and the range), reads the maps,
-applies the stated scaling rules and returns a frozen :class:`Vehicle` of SI quantities and
-numpy arrays that the models use.
+A vehicle is a document (:mod:`simcore.vehicle_schema`): a TOML file (bundled under
+``simcore/data/vehicles/`` or a user's own), or the same keys as JSON (``POST /v1/vehicles``).
+:func:`load_vehicle` and :func:`vehicle_from_toml` validate it once (pydantic,
+``extra="forbid"``), resolve and check its component maps (:mod:`simcore.vehicle_maps`),
+convert EPA coast-down coefficients if given (:mod:`simcore.coastdown`), apply the stated
+scaling rules and return a frozen :class:`Vehicle` of SI quantities and numpy arrays.
+:func:`check_vehicle` returns every problem at once (key and reason) instead of raising.
 """
 
 from __future__ import annotations
 
-import csv
-import io
 import tomllib
 from dataclasses import dataclass
 from importlib import resources
@@ -19,124 +19,78 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import ValidationError
 
+from simcore import vehicle_maps as maps
+from simcore.coastdown import coastdown_to_road_load
 from simcore.units import GRAVITY_MPS2, RAD_PER_S_PER_RPM, W_PER_KW
+from simcore.vehicle_maps import VEHICLES_PACKAGE, MapError, bundled_maps
+from simcore.vehicle_schema import (
+    ROAD_LOAD_KEYS,
+    AccessoriesSpec,
+    BatterySpec,
+    BodySpec,
+    ChargerSpec,
+    CoastdownSpec,
+    DrivelineSpec,
+    EngineSpec,
+    FuelSpec,
+    GridSpec,
+    MotorSpec,
+    StarterAlternatorSpec,
+    VehicleSpec,
+)
+
+__all__ = [
+    "AccessoriesSpec", "BatterySpec", "BodySpec", "ChargerSpec", "CoastdownSpec", "DrivelineSpec",
+    "EngineSpec", "FuelSpec", "GridSpec", "MotorSpec", "StarterAlternatorSpec", "VehicleSpec",
+    "Vehicle", "VehicleProblem", "VehicleFileError", "UnknownVehicleError", "bundled_maps",
+    "check_vehicle", "list_vehicles", "load_vehicle", "road_load_force_n", "vehicle_document",
+    "vehicle_from_document", "vehicle_from_toml", "vehicle_source_text",
+]
+
+#: Largest vehicle TOML file read [bytes].
+MAX_VEHICLE_FILE_BYTES = 1_000_000
+
+
+@dataclass(frozen=True)
+class VehicleProblem:
+    """One problem of a vehicle document: the dotted key and the reason."""
+
+    key: str
+    message: str
+
+    def __str__(self) -> str:
+        if not self.key:
+            return self.message
+        for head in ("unknown key", "missing key"):
+            if self.message.startswith(head):
+                return f"{head} '{self.key}'{self.message[len(head):]}"
+        return f"key '{self.key}': {self.message}"
 
 
 class VehicleFileError(ValueError):
-    """A vehicle file that cannot be used; the message names the file and the key."""
+    """A vehicle document that cannot be used; the message names the file and every key.
+
+    ``problems`` holds each :class:`VehicleProblem` (key, reason).
+    """
+
+    def __init__(self, label: str, problems: list[VehicleProblem]):
+        self.label = label
+        self.problems = list(problems)
+        super().__init__(f"{label}: " + "; ".join(str(p) for p in self.problems))
 
 
 class UnknownVehicleError(LookupError):
     """A vehicle id that is not bundled and is not a path to a TOML file."""
 
-
-# --------------------------------------------------------------------------------------------
-# The file schema (pydantic). Field descriptions are the documentation of template.toml.
-# --------------------------------------------------------------------------------------------
-
-
-class _Section(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
-
-
-class BodySpec(_Section):
-    mass_kg: float = Field(gt=300, lt=10000, description="total vehicle mass [kg] (m in eq. 3.1-3.4)")
-    drag_coefficient: float = Field(gt=0.1, lt=1.5, description="aerodynamic drag coefficient Cd [-] (eq. 3.3)")
-    frontal_area_m2: float = Field(gt=0.5, lt=12, description="frontal area Af [m^2] (eq. 3.3)")
-    air_density_kg_m3: float = Field(gt=0.5, lt=1.5, description="air density rho [kg/m^3] (eq. 3.3)")
-    rolling_resistance_cr0: float = Field(ge=0, lt=0.05, description="stationary rolling resistance Cr0 [-] (eq. 3.2)")
-    rolling_resistance_crv_s_m: float = Field(ge=0, lt=0.01, description="speed-dependent rolling resistance Crv [s/m] (eq. 3.2)")
-    wheel_radius_m: float = Field(gt=0.15, lt=1.0, description="tyre rolling radius [m]")
-    rear_brake_fraction: float = Field(ge=0, le=1, description="share of braking force on the rear (motor) axle [-]")
-
-
-class DrivelineSpec(_Section):
-    gear_ratios: list[float] = Field(min_length=1, max_length=12, description="gearbox ratios, first gear first [-]")
-    final_drive_ratio: float = Field(gt=1, lt=10, description="front final-drive ratio [-]")
-    transmission_efficiency: float = Field(gt=0.5, le=1, description="gearbox + final drive efficiency [-]")
-    shift_up_engine_speed_rpm: float = Field(gt=500, lt=5000, description="economy shift rule: highest gear keeping the engine at or above this speed [rpm]")
-    rear_reduction_ratio: float = Field(gt=1, lt=20, description="rear motor reduction ratio [-]")
-    rear_gear_efficiency: float = Field(gt=0.5, le=1, description="rear reduction efficiency [-]")
-
-
-class EngineSpec(_Section):
-    fuel_map_csv: str = Field(description="fuel rate map [g/s] over speed [rpm] x torque [N*m], path relative to the vehicles folder or the TOML file")
-    max_torque_csv: str = Field(description="max and closed-throttle torque [N*m] vs speed [rpm]")
-    torque_scale: float = Field(gt=0.1, lt=10, description="scaling rule: torque axis and fuel rate times this factor [-]")
-    idle_speed_rpm: float = Field(gt=300, lt=2000, description="idle speed [rpm]; below it the launch clutch slips")
-    max_speed_rpm: float = Field(gt=2000, lt=10000, description="maximum engine speed [rpm]")
-    map_fuel_lhv_j_per_g: float = Field(gt=10000, lt=60000, description="lower heating value of the fuel the map was measured on [J/g]")
-
-
-class MotorSpec(_Section):
-    input_power_map_csv: str = Field(description="electrical input power map [kW] over speed [rpm] x torque [N*m] (negative torque = generating)")
-    max_torque_csv: str = Field(description="max motoring / generating torque [N*m] vs speed [rpm]")
-    torque_scale: float = Field(gt=0.1, lt=10, description="scaling rule: torque axis and input power times this factor [-]")
-    max_power_w: float = Field(gt=1000, lt=1e6, description="motor + power electronics mechanical power limit [W]")
-    max_speed_rpm: float = Field(gt=1000, lt=30000, description="maximum motor speed [rpm]")
-
-
-class StarterAlternatorSpec(_Section):
-    max_power_w: float = Field(ge=0, lt=1e5, description="belted starter-alternator power limit [W] (front-axle regeneration)")
-    efficiency: float = Field(gt=0.3, le=1, description="constant machine + inverter efficiency [-]")
-
-
-class BatterySpec(_Section):
-    cells_in_series: int = Field(ge=1, le=400, description="cells in series [-]")
-    strings_in_parallel: int = Field(ge=1, le=200, description="parallel strings [-]")
-    cell_capacity_ah: float = Field(gt=0.1, lt=500, description="cell capacity [Ah]")
-    ocv_csv: str = Field(description="cell open-circuit voltage [V] vs SOC [-]")
-    ocv_column: str = Field(description="column of ocv_csv to use")
-    cell_resistance_discharge_ohm: float = Field(gt=0, lt=1, description="cell equivalent resistance, discharging [ohm] (eq. 3.5-3.6)")
-    cell_resistance_charge_ohm: float = Field(gt=0, lt=1, description="cell equivalent resistance, charging [ohm] (eq. 3.5-3.6)")
-    max_discharge_power_w: float = Field(gt=0, lt=1e6, description="pack discharge power limit [W]")
-    max_charge_power_w: float = Field(gt=0, lt=1e6, description="pack charge power limit [W]")
-    max_charge_current_a: float = Field(gt=0, lt=5000, description="pack charge current limit [A]")
-    soc_max: float = Field(gt=0, le=1, description="upper SOC bound and default initial SOC [-]")
-    soc_min: float = Field(ge=0, lt=1, description="lower SOC bound ('empty') [-]")
-
-
-class AccessoriesSpec(_Section):
-    electrical_load_w: float = Field(ge=0, lt=20000, description="constant electrical accessory load on the battery [W]")
-
-
-class ChargerSpec(_Section):
-    efficiency: float = Field(gt=0.3, le=1, description="wall-to-battery charging efficiency [-]")
-
-
-class FuelSpec(_Section):
-    name: str = Field(description="fuel name")
-    co2_kg_per_gal: float = Field(gt=0, lt=20, description="CO2 per US gallon burnt [kg/gal]")
-    lhv_j_per_g: float = Field(gt=10000, lt=60000, description="lower heating value [J/g]")
-    density_g_per_l: float = Field(gt=500, lt=1200, description="density [g/L]")
-
-
-class GridSpec(_Section):
-    co2_kg_per_kwh: float = Field(ge=0, lt=3, description="default grid CO2 intensity [kg/kWh] at the wall")
-
-
-class VehicleSpec(_Section):
-    id: str
-    name: str
-    body: BodySpec
-    driveline: DrivelineSpec
-    engine: EngineSpec
-    motor: MotorSpec
-    starter_alternator: StarterAlternatorSpec
-    battery: BatterySpec
-    accessories: AccessoriesSpec
-    charger: ChargerSpec
-    fuel: FuelSpec
-    grid: GridSpec
+    def __str__(self) -> str:  # LookupError would quote the message like a key
+        return str(self.args[0]) if self.args else ""
 
 
 # --------------------------------------------------------------------------------------------
 # The SI model handed to simcore.
 # --------------------------------------------------------------------------------------------
-
-
 @dataclass(frozen=True)
 class Vehicle:
     """SI parameters and maps of one vehicle (see ``template.toml`` for each quantity)."""
@@ -192,6 +146,17 @@ class Vehicle:
     fuel_density_g_per_l: float
     fuel_co2_g_per_g: float
     grid_co2_g_per_j: float
+    road_load_source: str = "body"  # "body" (Cd, Cr0, Crv given) or "coastdown" (EPA A, B, C)
+
+    def road_load_terms_n(self) -> tuple[float, float, float]:
+        """Flat-road load ``F = F0 + F1 v + F2 v^2`` of eq. 3.2-3.3 at this mass.
+
+        Returns ``(F0 [N], F1 [N/(m/s)], F2 [N/(m/s)^2])`` = ``(Cr0 m g, Crv m g,
+        rho Af Cd / 2)``; the same shape as EPA's coast-down target coefficients.
+        """
+        w = self.mass_kg * GRAVITY_MPS2
+        return (self.cr0 * w, self.crv_s_m * w,
+                0.5 * self.air_density_kg_m3 * self.frontal_area_m2 * self.drag_coefficient)
 
     @property
     def energy_capacity_j(self) -> float:
@@ -213,10 +178,13 @@ class Vehicle:
             "soc_max": self.soc_max,
             "soc_min": self.soc_min,
             "fuel": self.spec.fuel.name,
+            "road_load_source": self.road_load_source,
+            "road_load_f0_n": round(self.road_load_terms_n()[0], 3),
+            "road_load_f1_n_per_mps": round(self.road_load_terms_n()[1], 5),
+            "road_load_f2_n_per_mps2": round(self.road_load_terms_n()[2], 6),
         }
 
 
-VEHICLES_PACKAGE = "simcore.data.vehicles"
 
 
 def list_vehicles() -> list[str]:
@@ -228,92 +196,236 @@ def list_vehicles() -> list[str]:
 _CACHE: dict[str, Vehicle] = {}
 
 
+def vehicle_source_text(id_or_path: str | Path) -> tuple[str, Path | None, str]:
+    """The TOML text of a bundled vehicle (by id) or of a file (by path), the folder its map
+    references resolve beside (None for bundled), and a label for messages.
+
+    Raises
+    ------
+    UnknownVehicleError
+        Not a bundled id and not an existing file.
+    """
+    key = str(id_or_path)
+    if key in list_vehicles():
+        text = (resources.files(VEHICLES_PACKAGE) / f"{key}.toml").read_text(encoding="utf-8")
+        return text, None, f"bundled vehicle {key!r}"
+    path = Path(key)
+    if not path.is_file():
+        raise UnknownVehicleError(
+            f"unknown vehicle {key!r}: not a bundled vehicle ({', '.join(list_vehicles())}) "
+            "and not a path to a TOML file")
+    if path.stat().st_size > MAX_VEHICLE_FILE_BYTES:
+        raise VehicleFileError(str(path), [VehicleProblem("", f"the file is over {MAX_VEHICLE_FILE_BYTES:,} bytes")])
+    try:
+        text = path.read_text(encoding="utf-8")
+    except UnicodeDecodeError as exc:
+        raise VehicleFileError(str(path), [VehicleProblem("", f"not UTF-8 text: {exc}")]) from None
+    return text, path.resolve().parent, str(path)
+
+
 def load_vehicle(id_or_path: str | Path = "challenge_x_phev") -> Vehicle:
     """Load and validate a bundled vehicle by id, or a vehicle TOML file by path.
+
+    Map references resolve beside the TOML file, then in the bundled vehicles folder, then
+    by the name of a bundled map (:mod:`simcore.vehicle_maps`).
 
     Raises
     ------
     UnknownVehicleError
         Not a bundled id and not an existing file.
     VehicleFileError
-        Unknown key, missing key, a value out of its range, or an unreadable map; the
-        message names the file and the key.
+        Every problem found (unknown or missing key, a value out of its range, a map that
+        cannot be found or used), each with its key.
     """
     key = str(id_or_path)
     if key in _CACHE:
         return _CACHE[key]
-    if key in list_vehicles():
-        traversable = resources.files(VEHICLES_PACKAGE) / f"{key}.toml"
-        text = traversable.read_text(encoding="utf-8")
-        base: Any = resources.files(VEHICLES_PACKAGE)
-        label = f"bundled vehicle {key!r}"
-    else:
-        path = Path(key)
-        if not path.is_file():
-            raise UnknownVehicleError(
-                f"unknown vehicle {key!r}: not a bundled vehicle ({', '.join(list_vehicles())}) "
-                "and not a path to a TOML file"
-            )
-        text = path.read_text(encoding="utf-8")
-        base = path.parent
-        label = str(path)
+    text, base, label = vehicle_source_text(key)
     vehicle = vehicle_from_toml(text, base, label)
-    _CACHE[key] = vehicle
+    if key in list_vehicles():  # files may change on disk: only bundled vehicles are cached
+        _CACHE[key] = vehicle
     return vehicle
 
 
-def vehicle_from_toml(text: str, base: Any, label: str = "vehicle file") -> Vehicle:
-    """Validate TOML text and build the :class:`Vehicle`; map paths resolve against ``base``."""
+def _parse_toml(text: str, label: str) -> dict[str, Any]:
     try:
-        raw = tomllib.loads(text)
+        return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        raise VehicleFileError(f"{label}: not valid TOML: {exc}") from exc
-    try:
-        spec = VehicleSpec.model_validate(raw)
-    except ValidationError as exc:
-        problems = []
-        for err in exc.errors():
-            loc = ".".join(str(p) for p in err["loc"])
-            if err["type"] == "extra_forbidden":
-                problems.append(f"unknown key '{loc}'")
-            elif err["type"] == "missing":
-                problems.append(f"missing key '{loc}'")
-            else:
-                problems.append(f"key '{loc}': {err['msg']} (got {err.get('input')!r})")
-        raise VehicleFileError(f"{label}: " + "; ".join(problems)) from None
-    b = spec.battery
-    if b.soc_min >= b.soc_max:
-        raise VehicleFileError(f"{label}: key 'battery.soc_min' ({b.soc_min}) must be below 'battery.soc_max' ({b.soc_max})")
+        raise VehicleFileError(label, [VehicleProblem("", f"not valid TOML: {exc}")]) from None
 
-    def read(rel: str, key: str) -> str:
+
+def vehicle_from_toml(text: str, base: Any = None, label: str = "vehicle file") -> Vehicle:
+    """Validate TOML text and build the :class:`Vehicle`.
+
+    ``base`` is the folder map references resolve beside first (a Path; a bundled package
+    folder or None means bundled maps only).
+    """
+    return vehicle_from_document(_parse_toml(text, label), _base_dir(base), label)
+
+
+def _base_dir(base: Any) -> Path | None:
+    if base is None or not isinstance(base, (str, Path)):
+        return None  # e.g. an importlib Traversable of the bundled folder: step 2 covers it
+    return Path(base)
+
+
+def vehicle_from_document(doc: dict[str, Any], base: Path | None = None,
+                          label: str = "vehicle document") -> Vehicle:
+    """Build the :class:`Vehicle` from a parsed document (TOML or JSON), or raise
+    :class:`VehicleFileError` listing every problem."""
+    vehicle, problems = _build(doc, base)
+    if problems:
+        raise VehicleFileError(label, problems)
+    assert vehicle is not None
+    return vehicle
+
+
+def check_vehicle(doc_or_text: dict[str, Any] | str, base: Path | None = None) -> list[VehicleProblem]:
+    """Every problem of a vehicle document (empty when it loads), each with its key."""
+    if isinstance(doc_or_text, str):
         try:
-            return (base / rel).read_text(encoding="utf-8")
-        except (OSError, FileNotFoundError) as exc:
-            raise VehicleFileError(f"{label}: key '{key}': cannot read map {rel!r}: {exc}") from None
+            doc = tomllib.loads(doc_or_text)
+        except tomllib.TOMLDecodeError as exc:
+            return [VehicleProblem("", f"not valid TOML: {exc}")]
+    else:
+        doc = doc_or_text
+    return _build(doc, base)[1]
 
-    e, m, d, body = spec.engine, spec.motor, spec.driveline, spec.body
-    eng_rpm, eng_trq, eng_fuel = _read_map(read(e.fuel_map_csv, "engine.fuel_map_csv"))
-    env = _read_columns(read(e.max_torque_csv, "engine.max_torque_csv"))
-    mot_rpm, mot_trq, mot_kw = _read_map(read(m.input_power_map_csv, "motor.input_power_map_csv"))
-    menv = _read_columns(read(m.max_torque_csv, "motor.max_torque_csv"))
-    ocv = _read_columns(read(b.ocv_csv, "battery.ocv_csv"))
-    if b.ocv_column not in ocv:
-        raise VehicleFileError(f"{label}: key 'battery.ocv_column': column {b.ocv_column!r} not in {b.ocv_csv}")
+
+def vehicle_document(vehicle: Vehicle) -> dict[str, Any]:
+    """The vehicle as a document of the same schema (JSON-ready; ``None`` keys left out), so
+    it can be changed and loaded or posted again."""
+    return vehicle.spec.model_dump(mode="json", exclude_none=True)
+
+
+_UNION_TAGS = {"str", "constrained-str", "FuelMapInline", "MotorMapInline", "EngineTorqueInline", "MotorTorqueInline",
+               "OcvInline", "CoastdownSpec"}
+
+
+def _schema_problems(exc: ValidationError, doc: dict[str, Any]) -> list[VehicleProblem]:
+    out: list[VehicleProblem] = []
+    seen: set[tuple[str, str]] = set()
+    for err in exc.errors():
+        loc = [str(p) for p in err["loc"]]
+        tagged = any(p in _UNION_TAGS or p.startswith(("function-", "union[")) for p in loc)
+        clean = [p for p in loc if p not in _UNION_TAGS and not p.startswith(("function-", "union["))]
+        key = ".".join(clean)
+        if tagged:
+            # a map given inline reports "not a string" for the reference branch, and a
+            # reference reports "not an object" for the inline branch: keep the branch used
+            value: Any = doc
+            for p in clean[: len(clean)]:
+                value = value.get(p) if isinstance(value, dict) else None
+            head: Any = doc
+            for p in clean[:2]:
+                head = head.get(p) if isinstance(head, dict) else None
+            is_str_branch = "str" in loc or "constrained-str" in loc
+            if is_str_branch and isinstance(head, dict):
+                continue
+            if not is_str_branch and isinstance(head, str):
+                continue
+        if err["type"] == "extra_forbidden":
+            msg = "unknown key"
+        elif err["type"] == "missing":
+            msg = "missing key"
+        else:
+            got = err.get("input")
+            shown = repr(got) if not isinstance(got, (dict, list)) else type(got).__name__
+            text = err["msg"].removeprefix("Value error, ")
+            msg = text if isinstance(got, (dict, list)) else f"{text} (got {shown})"
+        if (key, msg) in seen:
+            continue
+        seen.add((key, msg))
+        out.append(VehicleProblem(key, msg))
+    return out
+
+
+def _build(doc: dict[str, Any], base: Path | None) -> tuple[Vehicle | None, list[VehicleProblem]]:
+    if not isinstance(doc, dict):
+        return None, [VehicleProblem("", "a vehicle document must be a table/object of sections")]
+    try:
+        spec = VehicleSpec.model_validate(doc)
+    except ValidationError as exc:
+        found = _schema_problems(exc, doc)
+        # the maps of sections that are valid on their own are still checked
+        bad = {p.key.split(".")[0] for p in found}
+        sections: dict[str, Any] = {}
+        for name, model in (("engine", EngineSpec), ("motor", MotorSpec), ("battery", BatterySpec)):
+            if name not in bad and isinstance(doc.get(name), dict):
+                try:
+                    sections[name] = model.model_validate(doc[name])
+                except ValidationError:
+                    pass
+        found.extend(_load_maps(sections.get("engine"), sections.get("motor"), sections.get("battery"), base)[1])
+        return None, found
+    problems: list[VehicleProblem] = []
+    b, body = spec.battery, spec.body
+    if b.soc_min >= b.soc_max:
+        problems.append(VehicleProblem("battery.soc_min", f"{b.soc_min} must be below 'battery.soc_max' ({b.soc_max})"))
+
+    # road load: body keys or coast-down, never both, never neither
+    given = [k for k in ROAD_LOAD_KEYS if getattr(body, k) is not None]
+    cd = spec.road_load_coastdown
+    road: tuple[float, float, float] | None = None
+    if cd is not None:
+        if given:
+            problems.append(VehicleProblem(
+                f"body.{given[0]}", "give the road load either as body.drag_coefficient/"
+                "rolling_resistance_* or as [road_load_coastdown], not both"))
+        else:
+            terms = coastdown_to_road_load(cd.a_lbf, cd.b_lbf_per_mph, cd.c_lbf_per_mph2, cd.test_weight_lb,
+                                           body.frontal_area_m2, body.air_density_kg_m3)
+            if not 0.1 < terms.drag_coefficient < 1.5:
+                problems.append(VehicleProblem("road_load_coastdown.c_lbf_per_mph2", (
+                    f"C = {cd.c_lbf_per_mph2} lbf/mph^2 over body.frontal_area_m2 = {body.frontal_area_m2} gives "
+                    f"Cd = {terms.drag_coefficient:.3f}, outside 0.1..1.5: check C and the frontal area")))
+            if not 0 <= terms.cr0 < 0.05:
+                problems.append(VehicleProblem("road_load_coastdown.a_lbf", (
+                    f"A = {cd.a_lbf} lbf at {cd.test_weight_lb} lb gives Cr0 = {terms.cr0:.5f}, outside 0..0.05")))
+            if abs(terms.crv_s_m) >= 0.01:
+                problems.append(VehicleProblem("road_load_coastdown.b_lbf_per_mph", (
+                    f"B = {cd.b_lbf_per_mph} lbf/mph gives Crv = {terms.crv_s_m:.5f} s/m, outside -0.01..0.01")))
+            f_min = cd.a_lbf - cd.b_lbf_per_mph**2 / (4 * cd.c_lbf_per_mph2) if cd.b_lbf_per_mph < 0 else cd.a_lbf
+            if f_min <= 0:
+                problems.append(VehicleProblem("road_load_coastdown.b_lbf_per_mph", (
+                    f"A + B v + C v^2 falls to {f_min:.2f} lbf at some speed: the road load must stay positive")))
+            road = (terms.cr0, terms.crv_s_m, terms.drag_coefficient)
+    else:
+        missing = [k for k in ROAD_LOAD_KEYS if getattr(body, k) is None]
+        for k in missing:
+            problems.append(VehicleProblem(f"body.{k}", "missing key (or give [road_load_coastdown] instead)"))
+        if not missing:
+            assert body.rolling_resistance_cr0 is not None and body.rolling_resistance_crv_s_m is not None
+            assert body.drag_coefficient is not None
+            road = (body.rolling_resistance_cr0, body.rolling_resistance_crv_s_m, body.drag_coefficient)
+
+    e, m, d = spec.engine, spec.motor, spec.driveline
+    loaded, map_problems = _load_maps(e, m, b, base)
+    problems.extend(map_problems)
+    if problems:
+        return None, problems
+    assert road is not None
+    cr0, crv, cd_value = road
+    eng_rpm, eng_trq, eng_fuel = loaded["engine.fuel_map_csv"]
+    env = loaded["engine.max_torque_csv"]
+    mot_rpm, mot_trq, mot_kw = loaded["motor.input_power_map_csv"]
+    menv = loaded["motor.max_torque_csv"]
+    ocv_soc, ocv_cell_v = loaded["battery.ocv_csv"]
     fuel = spec.fuel
     # B20 burns more mass than the diesel the map was measured on for the same work:
     # fuel_B20 = fuel_map * LHV_map / LHV_B20 (same brake efficiency assumed).
     lhv_ratio = e.map_fuel_lhv_j_per_g / fuel.lhv_j_per_g
     g_per_gal = fuel.density_g_per_l * 3.785411784
-    return Vehicle(
+    vehicle = Vehicle(
         id=spec.id,
         name=spec.name,
         spec=spec,
         mass_kg=body.mass_kg,
-        drag_coefficient=body.drag_coefficient,
+        drag_coefficient=cd_value,
         frontal_area_m2=body.frontal_area_m2,
         air_density_kg_m3=body.air_density_kg_m3,
-        cr0=body.rolling_resistance_cr0,
-        crv_s_m=body.rolling_resistance_crv_s_m,
+        cr0=cr0,
+        crv_s_m=crv,
         wheel_radius_m=body.wheel_radius_m,
         rear_brake_fraction=body.rear_brake_fraction,
         gear_ratios=np.asarray(d.gear_ratios, dtype=float) * d.final_drive_ratio,
@@ -338,8 +450,8 @@ def vehicle_from_toml(text: str, base: Any, label: str = "vehicle file") -> Vehi
         bas_max_power_w=spec.starter_alternator.max_power_w,
         bas_eff=spec.starter_alternator.efficiency,
         capacity_c=b.strings_in_parallel * b.cell_capacity_ah * 3600.0,
-        ocv_soc=ocv["soc"],
-        ocv_v=ocv[b.ocv_column] * b.cells_in_series,
+        ocv_soc=np.asarray(ocv_soc, float),
+        ocv_v=np.asarray(ocv_cell_v, float) * b.cells_in_series,
         r_discharge_ohm=b.cell_resistance_discharge_ohm * b.cells_in_series / b.strings_in_parallel,
         r_charge_ohm=b.cell_resistance_charge_ohm * b.cells_in_series / b.strings_in_parallel,
         batt_max_discharge_w=b.max_discharge_power_w,
@@ -353,27 +465,56 @@ def vehicle_from_toml(text: str, base: Any, label: str = "vehicle file") -> Vehi
         fuel_density_g_per_l=fuel.density_g_per_l,
         fuel_co2_g_per_g=fuel.co2_kg_per_gal * 1000.0 / g_per_gal,
         grid_co2_g_per_j=spec.grid.co2_kg_per_kwh * 1000.0 / 3.6e6,
+        road_load_source="coastdown" if cd is not None else "body",
     )
+    return vehicle, []
 
 
-def _data_lines(text: str) -> list[str]:
-    return [ln for ln in text.splitlines() if ln.strip() and not ln.lstrip().startswith("#")]
+def _load_maps(e: EngineSpec | None, m: MotorSpec | None, b: BatterySpec | None,
+               base: Path | None) -> tuple[dict[str, Any], list[VehicleProblem]]:
+    """Read and check the maps of the given sections; (maps by key, problems)."""
+    loaded: dict[str, Any] = {}
+    problems: list[VehicleProblem] = []
 
+    def attempt(key: str, fn) -> None:
+        try:
+            loaded[key] = fn()
+        except MapError as exc:
+            problems.append(VehicleProblem(key, str(exc)))
 
-def _read_map(text: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Read a 2-D map CSV: header ``rows\\cols,c1,c2,...``, then ``row,v1,v2,...``."""
-    rows = list(csv.reader(io.StringIO("\n".join(_data_lines(text)))))
-    cols = np.array([float(x) for x in rows[0][1:]])
-    r = np.array([float(row[0]) for row in rows[1:]])
-    values = np.array([[float(x) for x in row[1:]] for row in rows[1:]])
-    return r, cols, values
-
-
-def _read_columns(text: str) -> dict[str, np.ndarray]:
-    rows = list(csv.reader(io.StringIO("\n".join(_data_lines(text)))))
-    header = [h.strip() for h in rows[0]]
-    data = np.array([[float(x) for x in row] for row in rows[1:]])
-    return {h: data[:, i] for i, h in enumerate(header)}
+    if e is not None:
+        attempt("engine.fuel_map_csv", lambda: maps.grid(e.fuel_map_csv, base, "fuel_rate_g_s"))
+        attempt("engine.max_torque_csv", lambda: maps.curve(e.max_torque_csv, base, {
+            "speed_rpm": "speed_rpm", "max_torque_Nm": "max_torque_nm"}))
+    if m is not None:
+        attempt("motor.input_power_map_csv", lambda: maps.grid(m.input_power_map_csv, base, "input_power_kw"))
+        attempt("motor.max_torque_csv", lambda: maps.curve(m.max_torque_csv, base, {
+            "speed_rpm": "speed_rpm", "max_motor_torque_Nm": "max_motor_torque_nm"}))
+    if b is None:
+        return loaded, problems
+    if isinstance(b.ocv_csv, str):
+        if b.ocv_column is None:
+            problems.append(VehicleProblem("battery.ocv_column", "missing key (which column of ocv_csv to use)"))
+        else:
+            col = b.ocv_column
+            try:
+                ocv = maps.curve(b.ocv_csv, base, {"soc": "soc", col: col})
+                loaded["battery.ocv_csv"] = (ocv["soc"], ocv[col])
+            except MapError as exc:
+                if "not in the file" in str(exc):
+                    problems.append(VehicleProblem("battery.ocv_column", f"column {col!r}: {exc}"))
+                else:
+                    problems.append(VehicleProblem("battery.ocv_csv", str(exc)))
+    else:
+        ocv_inline = b.ocv_csv
+        attempt("battery.ocv_csv", lambda: tuple(maps.curve(ocv_inline, base, {"soc": "soc", "ocv_v": "ocv_v"}).values()))
+    if "battery.ocv_csv" in loaded:
+        soc_axis = loaded["battery.ocv_csv"][0]
+        if soc_axis[0] > b.soc_min + 1e-9 or soc_axis[-1] < b.soc_max - 1e-9:
+            problems.append(VehicleProblem("battery.ocv_csv", (
+                f"the OCV curve covers SOC {soc_axis[0]:g}..{soc_axis[-1]:g}, not the window "
+                f"{b.soc_min:g}..{b.soc_max:g} (battery.soc_min..soc_max)")))
+    return loaded, problems
 
 
 # --------------------------------------------------------------------------------------------

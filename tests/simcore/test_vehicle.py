@@ -19,6 +19,7 @@ from simcore.vehicle import (
     road_load_force_n,
     vehicle_from_toml,
 )
+from simcore.vehicle_schema import OPTIONAL_SECTIONS
 
 VEH_DIR = resources.files("simcore.data.vehicles")
 BUNDLED_TEXT = (VEH_DIR / "challenge_x_phev.toml").read_text()
@@ -58,10 +59,19 @@ def test_sixth_gear_matches_epa_n_over_v(veh):
 
 
 def test_template_lists_exactly_the_schema_keys():
-    template = tomllib.loads((VEH_DIR / "template.toml").read_text())
+    text = (VEH_DIR / "template.toml").read_text()
+    template = tomllib.loads(text)
+    # optional sections are shown commented out: their commented lines parse as TOML
+    commented = tomllib.loads("\n".join(ln[2:] for ln in text.splitlines()
+                                        if ln.startswith("# [") or (ln.startswith("# ") and " = " in ln)))
     for section, field in VehicleSpec.model_fields.items():
         if section in ("id", "name"):
             assert section in template
+            continue
+        if section in OPTIONAL_SECTIONS:
+            assert section not in template
+            model = next(a for a in field.annotation.__args__ if a is not type(None))
+            assert set(commented[section]) == set(model.model_fields), section
             continue
         assert set(template[section]) == set(field.annotation.model_fields), section
 
