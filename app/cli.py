@@ -18,6 +18,7 @@ COMMAND_MODULES = [
     "route",
     "elevation",
     "plan",
+    "vehicles",
     "reproduce",
     "sweep",
     "serve",

@@ -356,12 +356,12 @@ def _build(doc: dict[str, Any], base: Path | None) -> tuple[Vehicle | None, list
                     sections[name] = model.model_validate(doc[name])
                 except ValidationError:
                     pass
+        if "battery" in sections:
+            found.extend(_soc_window_problems(sections["battery"]))
         found.extend(_load_maps(sections.get("engine"), sections.get("motor"), sections.get("battery"), base)[1])
         return None, found
-    problems: list[VehicleProblem] = []
     b, body = spec.battery, spec.body
-    if b.soc_min >= b.soc_max:
-        problems.append(VehicleProblem("battery.soc_min", f"{b.soc_min} must be below 'battery.soc_max' ({b.soc_max})"))
+    problems = _soc_window_problems(b)
 
     # road load: body keys or coast-down, never both, never neither
     given = [k for k in ROAD_LOAD_KEYS if getattr(body, k) is not None]
@@ -468,6 +468,12 @@ def _build(doc: dict[str, Any], base: Path | None) -> tuple[Vehicle | None, list
         road_load_source="coastdown" if cd is not None else "body",
     )
     return vehicle, []
+
+
+def _soc_window_problems(b: BatterySpec) -> list[VehicleProblem]:
+    if b.soc_min >= b.soc_max:
+        return [VehicleProblem("battery.soc_min", f"{b.soc_min} must be below 'battery.soc_max' ({b.soc_max})")]
+    return []
 
 
 def _load_maps(e: EngineSpec | None, m: MotorSpec | None, b: BatterySpec | None,

@@ -1,0 +1,262 @@
+"""``phev-planner vehicles``: list, show, make and check vehicle files.
+
+``new`` copies a bundled vehicle (or a TOML file) with its comments and sources kept
+(tomlkit), applies ``--set KEY=VALUE`` edits and ``--coastdown``, checks the result and writes
+a file that loads as written: references to bundled maps stay as they are (they resolve in the
+bundled folder from anywhere); maps beside a source file are re-pointed to where they are.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import re
+import sys
+from pathlib import Path
+from typing import Any
+
+MAP_KEYS = {("engine", "fuel_map_csv"), ("engine", "max_torque_csv"), ("motor", "input_power_map_csv"),
+            ("motor", "max_torque_csv"), ("battery", "ocv_csv")}
+
+
+def register(subparsers: Any) -> None:
+    p = subparsers.add_parser(
+        "vehicles", help="list, show, make and validate vehicle files",
+        description="Vehicles are TOML documents (docs/VEHICLE.md). Make a variant of a bundled "
+        "one, e.g.: phev-planner vehicles new light.toml --from challenge_x_phev --set mass_kg=1700, "
+        "then use it with --vehicle light.toml.")
+    sub = p.add_subparsers(dest="vehicles_command", metavar="ACTION")
+    sub.required = True
+
+    ls = sub.add_parser("list", help="bundled vehicles")
+    ls.add_argument("--json", action="store_true")
+    ls.set_defaults(func=run_list)
+
+    show = sub.add_parser("show", help="one vehicle's headline numbers (or its document)")
+    show.add_argument("vehicle", metavar="ID_OR_FILE")
+    fmt = show.add_mutually_exclusive_group()
+    fmt.add_argument("--json", action="store_true", help="the summary as JSON")
+    fmt.add_argument("--toml", action="store_true", help="print the vehicle's TOML document")
+    show.set_defaults(func=run_show)
+
+    new = sub.add_parser("new", help="write a variant of a vehicle to a new TOML file",
+                         description="Copy a vehicle (comments and sources kept), change values, check it "
+                         "and write FILE. KEY is section.key or a key that is unique across sections "
+                         "(mass_kg); VALUE is a TOML value (1700, 0.35, [3.5, 2.1], \"text\").")
+    new.add_argument("file", metavar="FILE", help="the TOML file to write")
+    new.add_argument("--from", dest="source", default="challenge_x_phev", metavar="ID_OR_FILE",
+                     help="bundled vehicle id or TOML file to start from (default challenge_x_phev)")
+    new.add_argument("--set", dest="sets", action="append", default=[], metavar="KEY=VALUE",
+                     help="change a value (repeatable)")
+    new.add_argument("--coastdown", metavar="A,B,C,ETW",
+                     help="road load as EPA coast-down target coefficients A [lbf], B [lbf/mph], "
+                          "C [lbf/mph^2] at test weight ETW [lb] (replaces Cd, Cr0, Crv)")
+    new.add_argument("--id", dest="new_id", help="the new vehicle's id (default: the file name)")
+    new.add_argument("--name", dest="new_name", help="the new vehicle's name (default: the source's, with the changes)")
+    new.add_argument("--force", action="store_true", help="overwrite FILE if it exists")
+    new.set_defaults(func=run_new)
+
+    val = sub.add_parser("validate", help="list every problem of a vehicle file, with its key")
+    val.add_argument("file", metavar="FILE")
+    val.add_argument("--json", action="store_true", help="print {ok, problems: [{key, message}]}")
+    val.set_defaults(func=run_validate)
+
+    mp = sub.add_parser("maps", help="bundled component maps a vehicle can name")
+    mp.set_defaults(func=run_maps)
+
+
+def _summary_rows(s: dict[str, Any]) -> list[tuple[str, str]]:
+    return [
+        ("id", s["id"]), ("name", s["name"]), ("mass", f"{s['mass_kg']:.0f} kg"),
+        ("battery", f"{s['battery_energy_kwh']:.2f} kWh, {s['battery_nominal_voltage_v']:.0f} V, "
+                    f"SOC {s['soc_min']:g}..{s['soc_max']:g}"),
+        ("motor", f"{s['motor_max_power_kw']:.0f} kW"), ("engine", f"{s['engine_max_power_kw']:.0f} kW on {s['fuel']}"),
+        ("road load", f"F = {s['road_load_f0_n']:.1f} N + {s['road_load_f1_n_per_mps']:.3f} N/(m/s) v + "
+                      f"{s['road_load_f2_n_per_mps2']:.4f} N/(m/s)^2 v^2 (from {s['road_load_source']})"),
+    ]
+
+
+def _print_rows(rows: list[tuple[str, str]]) -> None:
+    width = max(len(k) for k, _ in rows)
+    for k, v in rows:
+        print(f"{k.ljust(width)}  {v}")
+
+
+def run_list(args: argparse.Namespace) -> int:
+    from simcore.vehicle import list_vehicles, load_vehicle
+
+    rows = [load_vehicle(v).summary() for v in list_vehicles()]
+    if args.json:
+        print(json.dumps(rows, indent=2))
+        return 0
+    print(f"{'id':<22}{'mass kg':>9}{'battery kWh':>13}{'motor kW':>10}  name")
+    for s in rows:
+        print(f"{s['id']:<22}{s['mass_kg']:>9.0f}{s['battery_energy_kwh']:>13.2f}{s['motor_max_power_kw']:>10.0f}  {s['name']}")
+    print("\nmake your own: phev-planner vehicles new my.toml --from challenge_x_phev --set mass_kg=1700")
+    return 0
+
+
+def run_show(args: argparse.Namespace) -> int:
+    from simcore.vehicle import load_vehicle, vehicle_source_text
+
+    if args.toml:
+        print(vehicle_source_text(args.vehicle)[0], end="")
+        return 0
+    s = load_vehicle(args.vehicle).summary()
+    if args.json:
+        print(json.dumps(s, indent=2))
+    else:
+        _print_rows(_summary_rows(s))
+    return 0
+
+
+def run_maps(args: argparse.Namespace) -> int:
+    from simcore.vehicle import bundled_maps
+
+    for name, rel in sorted(bundled_maps().items()):
+        print(f"{name:<40} {rel}")
+    return 0
+
+
+def parse_value(text: str) -> Any:
+    """A TOML value (number, boolean, array, quoted string); anything else is a string."""
+    import tomllib
+
+    try:
+        return tomllib.loads(f"v = {text}")["v"]
+    except tomllib.TOMLDecodeError:
+        return text
+
+
+def _locate(doc: Any, key: str) -> tuple[str, str]:
+    """(section, key) of a ``--set`` key: ``section.key``, or a key unique across sections."""
+    from simcore.vehicle import VehicleFileError, VehicleProblem
+
+    if "." in key:
+        section, _, leaf = key.partition(".")
+        return section, leaf
+    if key in ("id", "name"):
+        return "", key
+    hits = [s for s, table in doc.items() if hasattr(table, "keys") and key in table]
+    if len(hits) == 1:
+        return hits[0], key
+    if not hits:
+        raise VehicleFileError("--set", [VehicleProblem(key, "no such key in the vehicle (give section.key "
+                                                             "to add one, e.g. body.mass_kg)")])
+    raise VehicleFileError("--set", [VehicleProblem(key, f"ambiguous: in sections {', '.join(hits)}; "
+                                                         f"write e.g. {hits[0]}.{key}")])
+
+
+def _repoint_maps(doc: Any, src_dir: Path | None, dest_dir: Path) -> None:
+    """Map references that resolved beside the source file are rewritten to resolve from the
+    new file's folder (relative when possible); bundled references are left alone."""
+    if src_dir is None:
+        return
+    for section, key in MAP_KEYS:
+        ref = doc.get(section, {}).get(key)
+        if isinstance(ref, str) and (src_dir / ref).is_file():
+            target = (src_dir / ref).resolve()
+            try:
+                doc[section][key] = os.path.relpath(target, dest_dir.resolve())
+            except ValueError:  # another drive (Windows)
+                doc[section][key] = str(target)
+
+
+def build_variant(source: str, sets: list[str], dest: Path, new_id: str | None = None,
+                  new_name: str | None = None, coastdown: str | None = None) -> str:
+    """The TOML text of a variant of ``source`` (see ``vehicles new``); checked, not written."""
+    import tomlkit
+
+    from simcore.vehicle import VehicleFileError, VehicleProblem, check_vehicle, vehicle_source_text
+
+    text, src_dir, _ = vehicle_source_text(source)
+    doc = tomlkit.parse(text)
+    changes: list[str] = []
+    for item in sets:
+        if "=" not in item:
+            raise VehicleFileError("--set", [VehicleProblem(item, "expected KEY=VALUE, e.g. mass_kg=1700")])
+        key, _, raw = item.partition("=")
+        key, raw = key.strip(), raw.strip()
+        section, leaf = _locate(doc, key)
+        value = parse_value(raw)
+        if section:
+            if section not in doc:
+                doc[section] = tomlkit.table()
+            old = doc[section].get(leaf)
+            doc[section][leaf] = value
+        else:
+            old = doc.get(leaf)
+            doc[leaf] = value
+        if old is not None and section:
+            was = old.unwrap() if hasattr(old, "unwrap") else old
+            source_note = getattr(getattr(old, "trivia", None), "comment", "").lstrip("# ").strip()
+            doc[section][leaf].comment(f"changed by phev-planner vehicles new; was {was}"
+                                       + (f" ({source_note})" if source_note else ""))
+        changes.append(f"{leaf}={raw}")
+    if coastdown:
+        try:
+            a, b, c, etw = (float(x) for x in coastdown.split(","))
+        except ValueError:
+            raise VehicleFileError("--coastdown", [VehicleProblem(
+                "road_load_coastdown", f"expected A,B,C,ETW (lbf, lbf/mph, lbf/mph^2, lb), got {coastdown!r}")]) from None
+        for k in ("drag_coefficient", "rolling_resistance_cr0", "rolling_resistance_crv_s_m"):
+            if k in doc.get("body", {}):
+                del doc["body"][k]
+        table = tomlkit.table()
+        table.add(tomlkit.comment("EPA coast-down target coefficients (docs/VEHICLE.md gives the conversion)"))
+        table.update({"a_lbf": a, "b_lbf_per_mph": b, "c_lbf_per_mph2": c, "test_weight_lb": etw,
+                      "source": "phev-planner vehicles new --coastdown"})
+        doc["road_load_coastdown"] = table
+        changes.append(f"coast-down A={a:g} B={b:g} C={c:g} ETW={etw:g}")
+    doc["id"] = new_id or re.sub(r"[^a-z0-9_-]+", "_", dest.stem.lower()).strip("_") or "my_vehicle"
+    base_name = str(doc.get("name", "vehicle"))
+    doc["name"] = new_name or (f"{base_name} [{', '.join(changes)}]" if changes else base_name)
+    _repoint_maps(doc, src_dir, dest.parent)
+    out = tomlkit.dumps(doc)
+    problems = check_vehicle(out, dest.parent.resolve())
+    if problems:
+        raise VehicleFileError(f"the variant of {source}", problems)
+    return out
+
+
+def run_new(args: argparse.Namespace) -> int:
+    dest = Path(args.file)
+    if dest.exists() and not args.force:
+        raise ValueError(f"{dest} exists; pass --force to overwrite it")
+    if dest.suffix != ".toml":
+        raise ValueError(f"FILE must end in .toml, got {dest.name!r}")
+    text = build_variant(args.source, args.sets, dest, args.new_id, args.new_name, args.coastdown)
+    dest.parent.mkdir(parents=True, exist_ok=True)
+    dest.write_text(text, encoding="utf-8")
+    from simcore.vehicle import load_vehicle
+
+    s = load_vehicle(dest).summary()
+    print(f"wrote {dest}")
+    _print_rows(_summary_rows(s))
+    print(f"\nuse it: phev-planner simulate --vehicle {dest}   (or plan --vehicle {dest})")
+    return 0
+
+
+def run_validate(args: argparse.Namespace) -> int:
+    from simcore.vehicle import check_vehicle, vehicle_source_text
+
+    path = Path(args.file)
+    if not path.is_file():
+        raise FileNotFoundError(f"no such file: {path}")
+    text, base, _ = vehicle_source_text(str(path))
+    problems = check_vehicle(text, base)
+    if args.json:
+        print(json.dumps({"ok": not problems, "problems": [{"key": p.key, "message": p.message} for p in problems]},
+                         indent=2))
+        return 0 if not problems else 2
+    if not problems:
+        from simcore.vehicle import load_vehicle
+
+        print(f"{path}: ok")
+        _print_rows(_summary_rows(load_vehicle(path).summary()))
+        return 0
+    print(f"{path}: {len(problems)} problem{'s' if len(problems) > 1 else ''}", file=sys.stderr)
+    for p in problems:
+        print(f"  {p.key or '(file)'}: {p.message}", file=sys.stderr)
+    return 2
