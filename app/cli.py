@@ -19,6 +19,7 @@ COMMAND_MODULES = [
     "elevation",
     "plan",
     "vehicles",
+    "regions",
     "reproduce",
     "sweep",
     "serve",
@@ -38,6 +39,14 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def configure_catalogue() -> None:
+    """Point the region catalogue at the user's regions folder (``PHEV_REGIONS_DIR``)."""
+    from app.settings import Settings
+    from gis.regions import set_user_regions_dir
+
+    set_user_regions_dir(Settings().regions_folder)
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
@@ -45,6 +54,7 @@ def main(argv: list[str] | None = None) -> int:
         parser.print_help()
         return 2
     try:
+        configure_catalogue()
         return int(args.func(args) or 0)
     except KeyboardInterrupt:
         return 130

@@ -29,6 +29,7 @@ class Settings(BaseSettings):
     port: int = Field(default=8000, ge=0, le=65535, description="port `phev-planner serve` binds")
     data_dir: Path = Field(default_factory=default_data_dir, description="folder for the plan store")
     store_path: Path | None = Field(default=None, description="SQLite file of plans and jobs (default <data_dir>/plans.sqlite)")
+    regions_dir: Path | None = Field(default=None, description="folder of user regions (`phev-planner regions add`; default <data_dir>/regions)")
     max_body_bytes: int = Field(default=2_000_000, gt=0, description="largest request body [bytes]")
     max_profile_points: int = Field(default=50_000, ge=2, description="most samples of a speed profile (uploaded or predicted, after round trips)")
     max_polyline_points: int = Field(default=5_000, ge=2, description="most vertices of a POST /v1/elevation polyline or GET points")
@@ -44,12 +45,19 @@ class Settings(BaseSettings):
     def _store(self) -> Settings:
         if self.store_path is None:
             object.__setattr__(self, "store_path", self.data_dir / "plans.sqlite")
+        if self.regions_dir is None:
+            object.__setattr__(self, "regions_dir", self.data_dir / "regions")
         return self
 
     @property
     def store_file(self) -> Path:
         assert self.store_path is not None
         return self.store_path
+
+    @property
+    def regions_folder(self) -> Path:
+        assert self.regions_dir is not None
+        return self.regions_dir
 
 
 @lru_cache(maxsize=1)

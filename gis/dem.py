@@ -189,3 +189,91 @@ class Dem:
                 f"(lon {lo[0]:.4f}..{lo[2]:.4f}, lat {lo[1]:.4f}..{lo[3]:.4f}); "
                 f"{bad.size} of {status.size} points have no elevation")
         return z
+
+
+def dem_gdal_path(path: str | Path) -> str:
+    """The GDAL path of a DEM file (``zip://...!name.hgt`` for ``.hgt.zip``)."""
+    return _gdal_path(Path(path))
+
+
+def check_dem_file(path: str | Path) -> dict:
+    """Open a DEM and return ``{crs, bounds_deg, width, height, nodata}`` or raise.
+
+    Raises
+    ------
+    RegionDataError
+        Unreadable, no CRS, or a CRS that cannot be transformed to WGS84 lon/lat.
+    """
+    d = Dem(path)
+    try:
+        bounds = d.bounds_lonlat()
+    except Exception as exc:  # noqa: BLE001 -- any PROJ failure is the file's problem
+        raise RegionDataError(f"DEM {d.name}: its CRS {d.crs} cannot be transformed to WGS84: {exc}") from None
+    if not all(np.isfinite(bounds)):
+        raise RegionDataError(f"DEM {d.name}: its bounds in WGS84 are not finite (CRS {d.crs})")
+    return {"crs": str(d.crs), "bounds_deg": tuple(float(b) for b in bounds), "width": d.width,
+            "height": d.height, "nodata": d.nodata}
+
+
+def mosaic_dems(paths, out_path: str | Path, bounds_deg: tuple[float, float, float, float] | None = None,
+                margin_deg: float = 0.01) -> Path:
+    """Several DEM tiles (SRTM tiles side by side, NED tiles ...) as one GeoTIFF.
+
+    Parameters
+    ----------
+    paths : sequence of str or Path
+        GeoTIFF / ``.hgt`` / ``.hgt.zip`` tiles in one CRS and of one resolution.
+    out_path : str or Path
+        The GeoTIFF to write (DEFLATE, tiled).
+    bounds_deg : (min_lon, min_lat, max_lon, max_lat), optional
+        Crop to these WGS84 bounds plus ``margin_deg`` (the road network's), so the mosaic
+        holds only what the region needs.
+
+    Notes
+    -----
+    :func:`rasterio.merge.merge` does the work (``method="first"``: where tiles overlap, as
+    SRTM tiles do by one row/column, the first tile's value is kept; nodata pixels of one tile
+    are filled from the next). Tiles must share a CRS: reproject first otherwise (e.g.
+    ``gdalwarp -t_srs``); silently resampling elevation is not done here.
+    """
+    import rasterio
+    from rasterio.merge import merge
+    from rasterio.warp import transform_bounds
+
+    paths = [Path(p) for p in paths]
+    if not paths:
+        raise RegionDataError("no DEM tiles given")
+    infos = [check_dem_file(p) for p in paths]
+    crs = {i["crs"] for i in infos}
+    if len(crs) > 1:
+        raise RegionDataError(f"DEM tiles must share one CRS; got {', '.join(sorted(crs))}: reproject them first "
+                              "(e.g. gdalwarp -t_srs EPSG:4326)")
+    srcs = [rasterio.open(_gdal_path(p)) for p in paths]
+    try:
+        bounds = None
+        if bounds_deg is not None:
+            lo0, la0, lo1, la1 = bounds_deg
+            box = (lo0 - margin_deg, la0 - margin_deg, lo1 + margin_deg, la1 + margin_deg)
+            bounds = transform_bounds("EPSG:4326", srcs[0].crs, *box)
+        nodata = srcs[0].nodata if srcs[0].nodata is not None else -32768
+        out = Path(out_path)
+        out.parent.mkdir(parents=True, exist_ok=True)
+        merge(srcs, bounds=bounds, nodata=nodata, method="first", dst_path=str(out),
+              dst_kwds={"driver": "GTiff", "compress": "deflate", "tiled": True})
+    finally:
+        for s in srcs:
+            s.close()
+    return out
+
+
+def node_coverage(dem: Dem, lon_deg, lat_deg) -> dict:
+    """Share of points (the road nodes) with a valid elevation.
+
+    Returns ``{"n_nodes", "n_covered", "share", "n_outside", "n_void"}``.
+    """
+    _, status = dem.sample(lon_deg, lat_deg)
+    n = int(status.size)
+    ok = int(np.count_nonzero(status == STATUS_OK))
+    return {"n_nodes": n, "n_covered": ok, "share": ok / n if n else 0.0,
+            "n_outside": int(np.count_nonzero(status == STATUS_OUTSIDE)),
+            "n_void": int(np.count_nonzero(status == STATUS_VOID))}

@@ -1,6 +1,17 @@
 """Regions: a road graph + an optional DEM + attribution, described by a ``region.toml``.
 
-Bundled regions live in ``gis/data/regions/<name>/region.toml``::
+Two sources, one lookup (:func:`load_region`, :func:`list_regions`):
+
+* **bundled** regions live in ``gis/data/regions/<name>/region.toml``;
+* **user** regions live in a regions folder (:func:`set_user_regions_dir`; the app sets it
+  from ``PHEV_REGIONS_DIR``, default ``<data dir>/regions``), one sub-folder per region, made
+  by :func:`add_region` (``phev-planner regions add``) and removed by :func:`remove_region`.
+  :func:`add_region` copies the road file and the DEM into the folder (several DEM tiles are
+  merged into one GeoTIFF mosaic cropped to the roads), builds and caches the graph, checks
+  the DEM's CRS and coverage, and writes the ``region.toml``; the region then survives a
+  restart and the originals may be deleted.
+
+A ``region.toml``::
 
     name = "portland"
     road_file = "portland-central-filtered.osm.pbf"   # .osm.pbf, .osm or .osm.gz
@@ -10,25 +21,39 @@ Bundled regions live in ``gis/data/regions/<name>/region.toml``::
     licence = "ODbL-1.0 ..."
     bounds_deg = [min_lon, min_lat, max_lon, max_lat]  # optional; default: the road graph's
 
+``bounds_deg`` is always the road network's coverage; the DEM's coverage is reported
+separately (:func:`dem_coverage`: its bounds and the share of road nodes it covers).
+
 Graphs are built once per source file and cached on disk (:mod:`gis.cache`); loaded regions
-are also kept in-process, so :func:`load_region` is cheap after the first call.
+are also kept in-process (keyed by the ``region.toml``'s path and modification time), so
+:func:`load_region` is cheap after the first call.
 """
 
 from __future__ import annotations
 
+import re
+import shutil
+import tempfile
+import time
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from gis.cache import load_or_build_graph
-from gis.dem import Dem
+from gis.cache import cache_dir, file_sha256, load_or_build_graph
+from gis.dem import Dem, check_dem_file, mosaic_dems, node_coverage
 from gis.errors import RegionDataError, UnknownRegionError
 from gis.graph import RoadGraph
 
 REGIONS_DIR = Path(__file__).resolve().parent / "data" / "regions"
 OSM_ATTRIBUTION = "© OpenStreetMap contributors"
+#: Region names: lowercase letters, digits, ``_`` and ``-``, 1-64 characters.
+NAME_PATTERN = r"^[a-z0-9][a-z0-9_-]{0,63}$"
+_NAME = re.compile(NAME_PATTERN)
+ROAD_SUFFIXES = (".osm.pbf", ".osm", ".osm.gz", ".pbf")
+DEM_SUFFIXES = (".tif", ".tiff", ".hgt", ".hgt.zip", ".vrt", ".img")
 
-_LOADED: dict[str, Region] = {}
+_LOADED: dict[tuple[str, int], Region] = {}
+_USER_DIR: list[Path | None] = [None]
 
 
 @dataclass(frozen=True, eq=False)
@@ -38,7 +63,7 @@ class Region:
     Attributes
     ----------
     name : str
-    bounds_deg : tuple  ``(min_lon, min_lat, max_lon, max_lat)`` [deg]
+    bounds_deg : tuple  ``(min_lon, min_lat, max_lon, max_lat)`` [deg] of the road network
     attribution : str  must travel with every result ("© OpenStreetMap contributors" ...)
     has_dem : bool
     dem_path : Path or None
@@ -48,6 +73,8 @@ class Region:
     road_path : Path
     dem : Dem or None
     description : str
+    source : str  ``"bundled"``, ``"user"`` (a regions folder) or ``"paths"``
+    dem_sources : tuple of str  the DEM files the region's DEM was made from
     """
 
     name: str
@@ -61,6 +88,8 @@ class Region:
     road_path: Path | None = None
     dem: Dem | None = None
     description: str = ""
+    source: str = "paths"
+    dem_sources: tuple[str, ...] = ()
     _cache: dict = field(default_factory=dict, repr=False, compare=False)
 
     def __repr__(self) -> str:
@@ -72,18 +101,108 @@ class Region:
         return lo0 <= lon_deg <= lo1 and la0 <= lat_deg <= la1
 
     def summary(self) -> dict:
-        """Plain-data description (for listings and API responses)."""
+        """Plain-data description (for listings and API responses).
+
+        ``bounds_deg`` is the road network's extent; ``dem`` (None without a DEM) gives the
+        DEM's own bounds and the share of road nodes with a valid elevation.
+        """
         return {"name": self.name, "description": self.description,
                 "bounds_deg": list(self.bounds_deg), "attribution": self.attribution,
                 "licence": self.licence, "has_dem": self.has_dem,
                 "dem_file": self.dem_path.name if self.dem_path else None,
+                "dem": dem_coverage(self), "source": self.source,
                 "country": self.country, "n_nodes": self.graph.n_nodes,
                 "n_edges": self.graph.n_edges, "nodes_dropped": self.graph.nodes_dropped}
 
 
-def list_regions() -> list[str]:
+def dem_coverage(region: Region) -> dict | None:
+    """The DEM's coverage of the road network (cached per region), or None without a DEM.
+
+    Returns ``{"bounds_deg": [min_lon, min_lat, max_lon, max_lat], "node_share": float,
+    "nodes_covered": int, "nodes_outside": int, "nodes_void": int}``; ``node_share`` is the
+    share of the graph's nodes with a valid (inside, non-void) bilinear elevation.
+    """
+    if region.dem is None:
+        return None
+    if "dem_coverage" not in region._cache:
+        g = region.graph
+        cov = node_coverage(region.dem, g.node_lon_deg, g.node_lat_deg)
+        region._cache["dem_coverage"] = {
+            "bounds_deg": [round(float(b), 6) for b in region.dem.bounds_lonlat()],
+            "node_share": round(cov["share"], 5), "nodes_covered": cov["n_covered"],
+            "nodes_outside": cov["n_outside"], "nodes_void": cov["n_void"]}
+    return dict(region._cache["dem_coverage"])
+
+
+# --------------------------------------------------------------------------------------------
+# The catalogue: bundled + user
+# --------------------------------------------------------------------------------------------
+
+
+def set_user_regions_dir(path: str | Path | None) -> None:
+    """Where user regions live (``None``: bundled regions only). The app calls this once
+    per process from its settings."""
+    _USER_DIR[0] = Path(path) if path is not None else None
+
+
+def user_regions_dir() -> Path | None:
+    return _USER_DIR[0]
+
+
+def list_bundled_regions() -> list[str]:
     """Names of the bundled regions, sorted."""
     return sorted(p.parent.name for p in REGIONS_DIR.glob("*/region.toml"))
+
+
+def list_user_regions(regions_dir: str | Path | None = None) -> list[str]:
+    """Names of the regions registered in the regions folder, sorted."""
+    base = Path(regions_dir) if regions_dir is not None else user_regions_dir()
+    if base is None or not base.is_dir():
+        return []
+    bundled = set(list_bundled_regions())
+    return sorted(p.parent.name for p in base.glob("*/region.toml")
+                  if _NAME.fullmatch(p.parent.name) and p.parent.name not in bundled)
+
+
+def list_regions() -> list[str]:
+    """Every region a name may select: the bundled ones, then the user's."""
+    return list_bundled_regions() + list_user_regions()
+
+
+def _toml_path(name: str) -> tuple[Path, str] | None:
+    if not isinstance(name, str) or not _NAME.fullmatch(name):
+        return None
+    bundled = REGIONS_DIR / name / "region.toml"
+    if bundled.is_file():
+        return bundled, "bundled"
+    base = user_regions_dir()
+    if base is not None and (base / name / "region.toml").is_file():
+        return base / name / "region.toml", "user"
+    return None
+
+
+def load_region(name: str) -> Region:
+    """A bundled or user region by name (built or loaded from the disk cache once per process).
+
+    Raises
+    ------
+    UnknownRegionError
+        If ``name`` is neither bundled nor registered; the message lists the known names.
+    """
+    found = _toml_path(name)
+    if found is None:
+        user = list_user_regions()
+        raise UnknownRegionError(
+            f"unknown region {name!r}; bundled regions: {', '.join(list_bundled_regions())}"
+            + (f"; user regions: {', '.join(user)}" if user else "")
+            + " (add your own with `phev-planner regions add`)")
+    path, source = found
+    key = (str(path), path.stat().st_mtime_ns)
+    if key in _LOADED:
+        return _LOADED[key]
+    region = region_from_toml(path, source=source)
+    _LOADED[key] = region
+    return region
 
 
 def _read_toml(path: Path) -> dict:
@@ -95,10 +214,10 @@ def _read_toml(path: Path) -> dict:
 
 
 _KEYS = {"name", "description", "road_file", "dem_file", "country", "attribution", "licence",
-         "bounds_deg", "source"}
+         "bounds_deg", "source", "dem_sources", "created_at"}
 
 
-def region_from_toml(path: str | Path, use_cache: bool = True) -> Region:
+def region_from_toml(path: str | Path, use_cache: bool = True, source: str = "paths") -> Region:
     """Load the region described by a ``region.toml`` (paths relative to its folder)."""
     path = Path(path)
     spec = _read_toml(path)
@@ -109,43 +228,34 @@ def region_from_toml(path: str | Path, use_cache: bool = True) -> Region:
         raise RegionDataError(f"{path}: 'road_file' is required")
     base = path.parent
     dem = base / spec["dem_file"] if spec.get("dem_file") else None
-    return region_from_paths(
+    region = region_from_paths(
         base / spec["road_file"], dem_path=dem, name=spec.get("name", base.name),
         attribution=spec.get("attribution", OSM_ATTRIBUTION), country=spec.get("country"),
         licence=spec.get("licence", ""), description=spec.get("description", ""),
         bounds_deg=tuple(spec["bounds_deg"]) if "bounds_deg" in spec else None,
         use_cache=use_cache)
-
-
-def load_region(name: str) -> Region:
-    """A bundled region by name (built or loaded from the disk cache once per process).
-
-    Raises
-    ------
-    UnknownRegionError
-        If ``name`` is not bundled; the message lists the known names.
-    """
-    if name in _LOADED:
-        return _LOADED[name]
-    toml_path = REGIONS_DIR / name / "region.toml"
-    if "/" in name or not toml_path.is_file():
-        raise UnknownRegionError(
-            f"unknown region {name!r}; bundled regions: {', '.join(list_regions())}")
-    region = region_from_toml(toml_path)
-    _LOADED[name] = region
+    object.__setattr__(region, "source", source)
+    object.__setattr__(region, "dem_sources", tuple(spec.get("dem_sources", [dem.name] if dem else [])))
     return region
+
+
+def _mosaic_cache_path(paths: list[Path]) -> Path:
+    key = "-".join(file_sha256(p)[:16] for p in paths)
+    return cache_dir() / "dem" / f"mosaic-{key}.tif"
 
 
 def region_from_paths(osm_path, dem_path=None, name: str = "custom",
                       attribution: str = OSM_ATTRIBUTION, country: str | None = None,
                       licence: str = "ODbL-1.0 (OpenStreetMap data)", description: str = "",
                       bounds_deg: tuple | None = None, use_cache: bool = True) -> Region:
-    """A region from a user's OSM file and optional DEM.
+    """A region from a user's OSM file and optional DEM (one file or several tiles).
 
     Parameters
     ----------
     osm_path : str or Path  ``.osm.pbf``, ``.osm`` or ``.osm.gz``.
-    dem_path : str or Path, optional  GeoTIFF / ``.hgt`` / ``.hgt.zip`` in any CRS.
+    dem_path : str, Path or sequence of them, optional
+        GeoTIFF / ``.hgt`` / ``.hgt.zip`` in any CRS; several tiles (one CRS) are merged into
+        one mosaic (:func:`gis.dem.mosaic_dems`, cached under the cache dir).
     name, attribution, licence, description : str
     country : str, optional  ISO code for default speed limits (``"US"``: mph table).
     bounds_deg : tuple, optional  defaults to the road graph's extent.
@@ -155,7 +265,22 @@ def region_from_paths(osm_path, dem_path=None, name: str = "custom",
     if not osm_path.is_file():
         raise RegionDataError(f"road file not found: {osm_path}")
     graph = load_or_build_graph(osm_path, country=country, use_cache=use_cache)
+    dem_sources: tuple[str, ...] = ()
+    if isinstance(dem_path, (list, tuple)):
+        tiles = [Path(p) for p in dem_path]
+        dem_sources = tuple(p.name for p in tiles)
+        if len(tiles) == 1:
+            dem_path = tiles[0]
+        elif tiles:
+            target = _mosaic_cache_path(tiles)
+            if not target.is_file():
+                mosaic_dems(tiles, target, bounds_deg=graph.bounds_deg())
+            dem_path = target
+        else:
+            dem_path = None
     dem = Dem(dem_path) if dem_path is not None else None
+    if dem is not None and not dem_sources:
+        dem_sources = (dem.name,)
     bounds = (tuple(float(b) for b in bounds_deg) if bounds_deg else graph.bounds_deg())
     assert len(bounds) == 4
     bounds4 = (bounds[0], bounds[1], bounds[2], bounds[3])
@@ -164,4 +289,162 @@ def region_from_paths(osm_path, dem_path=None, name: str = "custom",
     return Region(name=name, bounds_deg=bounds4, attribution=attribution,
                   has_dem=dem is not None, dem_path=Path(dem_path) if dem_path else None,
                   country=country, graph=graph, licence=licence, road_path=osm_path, dem=dem,
-                  description=description)
+                  description=description, dem_sources=dem_sources)
+
+
+# --------------------------------------------------------------------------------------------
+# Registering user regions
+# --------------------------------------------------------------------------------------------
+
+
+def _toml_value(v) -> str:
+    if isinstance(v, str):
+        return '"' + v.replace("\\", "\\\\").replace('"', '\\"').replace("\n", " ") + '"'
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    return repr(v)
+
+
+def _suffix_ok(path: Path, suffixes: tuple[str, ...]) -> bool:
+    return path.name.lower().endswith(suffixes)
+
+
+def add_region(name: str, osm_path: str | Path, dem_paths=(), attribution: str = OSM_ATTRIBUTION,
+               country: str | None = None, description: str = "", licence: str = "",
+               regions_dir: str | Path | None = None, replace: bool = False,
+               min_dem_share: float = 0.0, progress=None) -> tuple[Region, dict]:
+    """Register a region from an OSM extract and optional DEM tiles in the regions folder.
+
+    Parameters
+    ----------
+    name : str  :data:`NAME_PATTERN`, not a bundled region's name
+    osm_path : str or Path  ``.osm.pbf`` / ``.osm`` / ``.osm.gz``
+    dem_paths : sequence of str or Path  zero, one or several DEM tiles (one CRS)
+    attribution, description, licence : str
+        ``attribution`` is shown with every result (the OSM notice is always added).
+    country : str, optional  ISO code for default speed limits
+    regions_dir : str or Path, optional  default :func:`user_regions_dir`
+    replace : bool  replace an existing user region of that name
+    min_dem_share : float  refuse a DEM covering fewer road nodes than this share (0-1);
+        a DEM that covers no road node is always refused.
+    progress : callable(str), optional  told each step
+
+    Returns
+    -------
+    (Region, report)
+        ``report`` = ``{"name", "folder", "road_file", "n_nodes", "n_edges", "bounds_deg",
+        "dem": dem_coverage or None, "seconds"}``.
+
+    Raises
+    ------
+    RegionDataError
+        A bad name, a missing or unreadable file, a DEM without a usable CRS, tiles in
+        different CRSs, a DEM that misses the roads, or a region that already exists.
+    """
+    t0 = time.perf_counter()
+    say = progress or (lambda msg: None)
+    base = Path(regions_dir) if regions_dir is not None else user_regions_dir()
+    if base is None:
+        raise RegionDataError("no regions folder is set (PHEV_REGIONS_DIR)")
+    if not isinstance(name, str) or not _NAME.fullmatch(name):
+        raise RegionDataError(f"region name {name!r}: use lowercase letters, digits, '_' and '-' "
+                              "(1-64 characters, starting with a letter or digit)")
+    if name in list_bundled_regions():
+        raise RegionDataError(f"{name!r} is a bundled region; choose another name")
+    final = base / name
+    if final.exists() and not replace:
+        raise RegionDataError(f"region {name!r} already exists in {base}; remove it first "
+                              "(phev-planner regions remove) or pass replace")
+    osm = Path(osm_path)
+    if not osm.is_file():
+        raise RegionDataError(f"road file not found: {osm}")
+    if not _suffix_ok(osm, ROAD_SUFFIXES):
+        raise RegionDataError(f"road file {osm.name}: expected .osm.pbf, .osm or .osm.gz")
+    tiles = [Path(p) for p in dem_paths]
+    for p in tiles:
+        if not p.is_file():
+            raise RegionDataError(f"DEM file not found: {p}")
+        if not _suffix_ok(p, DEM_SUFFIXES):
+            raise RegionDataError(f"DEM file {p.name}: expected GeoTIFF, .hgt or .hgt.zip")
+    say(f"reading roads from {osm.name}")
+    graph = load_or_build_graph(osm, country=country)
+    say(f"road graph: {graph.n_nodes} nodes, {graph.n_edges} edges (largest strongly connected component)")
+
+    base.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".add-{name}-", dir=base))
+    try:
+        road_name = osm.name
+        shutil.copyfile(osm, tmp / road_name)
+        dem_file = None
+        if tiles:
+            infos = [check_dem_file(p) for p in tiles]
+            say("DEM: " + "; ".join(f"{p.name} ({i['crs']}, {i['width']}x{i['height']})"
+                                     for p, i in zip(tiles, infos, strict=True)))
+            if len(tiles) == 1:
+                dem_file = tiles[0].name
+                shutil.copyfile(tiles[0], tmp / dem_file)
+            else:
+                say(f"merging {len(tiles)} DEM tiles into one mosaic")
+                dem_file = "dem_mosaic.tif"
+                mosaic_dems(tiles, tmp / dem_file, bounds_deg=graph.bounds_deg())
+            cov = node_coverage(Dem(tmp / dem_file), graph.node_lon_deg, graph.node_lat_deg)
+            say(f"DEM covers {cov['n_covered']} of {cov['n_nodes']} road nodes ({100 * cov['share']:.1f} %)")
+            if cov["n_covered"] == 0:
+                raise RegionDataError(
+                    f"the DEM ({', '.join(p.name for p in tiles)}, lon/lat "
+                    f"{', '.join(f'{b:.3f}' for b in infos[0]['bounds_deg'])}) covers none of the road network "
+                    f"(lon/lat {', '.join(f'{b:.3f}' for b in graph.bounds_deg())}): is it the right tile?")
+            if cov["share"] < min_dem_share:
+                raise RegionDataError(f"the DEM covers {100 * cov['share']:.1f} % of the road nodes, below the "
+                                      f"required {100 * min_dem_share:.1f} %")
+        attribution = attribution if OSM_ATTRIBUTION in attribution else f"{OSM_ATTRIBUTION}; {attribution}"
+        lines = [
+            "# Registered by phev-planner regions add (gis.regions.add_region).",
+            f"name = {_toml_value(name)}",
+            f"description = {_toml_value(description or f'user region from {osm.name}')}",
+            f"road_file = {_toml_value(road_name)}",
+        ]
+        if dem_file:
+            lines += [f"dem_file = {_toml_value(dem_file)}",
+                      f"dem_sources = {_toml_value([p.name for p in tiles])}"]
+        if country:
+            lines.append(f"country = {_toml_value(country)}")
+        lines += [f"attribution = {_toml_value(attribution)}",
+                  f"licence = {_toml_value(licence or 'ODbL-1.0 (OpenStreetMap data); DEM: see its source')}",
+                  f"source = {_toml_value(', '.join([osm.name, *[p.name for p in tiles]]))}",
+                  f"created_at = {_toml_value(time.strftime('%Y-%m-%dT%H:%M:%SZ', time.gmtime()))}"]
+        (tmp / "region.toml").write_text("\n".join(lines) + "\n", encoding="utf-8")
+        region = region_from_toml(tmp / "region.toml", source="user")  # loads as registered
+        if final.exists():
+            shutil.rmtree(final)
+        tmp.rename(final)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    region = load_region(name) if user_regions_dir() == base else region_from_toml(final / "region.toml", source="user")
+    report = {"name": name, "folder": str(final), "road_file": road_name, "n_nodes": graph.n_nodes,
+              "n_edges": graph.n_edges, "bounds_deg": list(region.bounds_deg), "dem": dem_coverage(region),
+              "seconds": round(time.perf_counter() - t0, 2)}
+    return region, report
+
+
+def remove_region(name: str, regions_dir: str | Path | None = None) -> Path:
+    """Delete a user region's folder; returns the folder removed.
+
+    Raises
+    ------
+    RegionDataError  for a bundled region
+    UnknownRegionError  if no user region has that name
+    """
+    base = Path(regions_dir) if regions_dir is not None else user_regions_dir()
+    if name in list_bundled_regions():
+        raise RegionDataError(f"{name!r} is a bundled region; only user regions can be removed")
+    if base is None or not _NAME.fullmatch(name) or not (base / name / "region.toml").is_file():
+        user = list_user_regions(base)
+        raise UnknownRegionError(f"no user region {name!r}" + (f"; user regions: {', '.join(user)}" if user else
+                                                               "; there are no user regions"))
+    folder = base / name
+    shutil.rmtree(folder)
+    for key in [k for k in _LOADED if k[0] == str(folder / "region.toml")]:
+        del _LOADED[key]
+    return folder
