@@ -254,12 +254,22 @@ def mosaic_dems(paths, out_path: str | Path, bounds_deg: tuple[float, float, flo
         if bounds_deg is not None:
             lo0, la0, lo1, la1 = bounds_deg
             box = (lo0 - margin_deg, la0 - margin_deg, lo1 + margin_deg, la1 + margin_deg)
-            bounds = transform_bounds("EPSG:4326", srcs[0].crs, *box)
+            x0, y0, x1, y1 = transform_bounds("EPSG:4326", srcs[0].crs, *box)
+            # snap outward to the first tile's pixel edges: the mosaic keeps the tiles' grid,
+            # so no pixel is resampled
+            t = srcs[0].transform
+            rx, ry = t.a, -t.e
+            x0 = t.c + np.floor((x0 - t.c) / rx) * rx
+            x1 = t.c + np.ceil((x1 - t.c) / rx) * rx
+            y1 = t.f - np.floor((t.f - y1) / ry) * ry
+            y0 = t.f - np.ceil((t.f - y0) / ry) * ry
+            bounds = (x0, y0, x1, y1)
         nodata = srcs[0].nodata if srcs[0].nodata is not None else -32768
         out = Path(out_path)
         out.parent.mkdir(parents=True, exist_ok=True)
         merge(srcs, bounds=bounds, nodata=nodata, method="first", dst_path=str(out),
-              dst_kwds={"driver": "GTiff", "compress": "deflate", "tiled": True})
+              dst_kwds={"driver": "GTiff", "compress": "deflate", "tiled": True,
+                                                                  "blockxsize": 256, "blockysize": 256})
     finally:
         for s in srcs:
             s.close()
