@@ -88,6 +88,8 @@ class PlanRequest(StrategyOptions):
                                   max_length=8, description="power-split strategies (GET /v1/strategies)")
     round_trips: int | None = Field(None, ge=1, le=50, description="make the trip N round trips (velocity and grade reversed)")
     use_grade: bool = Field(True, description="use the region's DEM grade (false: flat)")
+    allow_gaps: bool = Field(False, description="where the route leaves the DEM, hold the nearest valid elevation "
+                             "(the plan reports elevation.length_without_dem_m) instead of answering 422")
     driver: Literal["calm", "typical", "brisk"] = Field("typical", description="driver preset of the velocity model")
     compare_routes: bool = Field(False, description="also compare the CO2 of the distance, time and co2 routes")
     full_velocity: bool = Field(False, description="return the whole 1 Hz velocity (else down-sampled to 1500 points)")

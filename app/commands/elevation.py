@@ -12,7 +12,7 @@ def register(subparsers) -> None:
         "elevation", help="elevation at points or along a route",
         description="Bilinear DEM elevation at points (--points), or the smoothed elevation "
         "and grade profile along a route (--from/--to).")
-    p.add_argument("--region", required=True, help="bundled region with a DEM (portland, andorra)")
+    p.add_argument("--region", required=True, help="region with a DEM (bundled: portland, andorra; yours: phev-planner regions list)")
     p.add_argument("--points", nargs="+", type=latlon, metavar="LAT,LON")
     p.add_argument("--from", dest="origin", type=latlon, metavar="LAT,LON")
     p.add_argument("--to", dest="destination", type=latlon, metavar="LAT,LON")

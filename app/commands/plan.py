@@ -26,7 +26,7 @@ def register(subparsers: Any) -> None:
         "grade, a predicted 1 Hz velocity, then each strategy's charge-depletion plan and CO2. "
         "Example (the thesis's 315 North route, 4 round trips): phev-planner plan --thesis-315",
     )
-    p.add_argument("--region", default="columbus", help="bundled region (columbus, portland, andorra)")
+    p.add_argument("--region", default="columbus", help="region (bundled: columbus, portland, andorra; yours: phev-planner regions list)")
     p.add_argument("--from", dest="origin", type=latlon, metavar="LAT,LON", help="origin")
     p.add_argument("--to", dest="destination", type=latlon, metavar="LAT,LON", help="destination")
     p.add_argument("--via", type=latlon, action="append", default=[], metavar="LAT,LON",
@@ -39,6 +39,9 @@ def register(subparsers: Any) -> None:
                    help="comma-separated strategy names")
     p.add_argument("--round-trips", type=int, default=None, help="make it N round trips (velocity and grade reversed)")
     p.add_argument("--no-grade", action="store_true", help="ignore the DEM (grade 0)")
+    p.add_argument("--allow-gaps", action="store_true",
+                   help="where the route leaves the DEM, hold the nearest valid elevation (the plan reports "
+                        "the length without DEM) instead of failing")
     p.add_argument("--driver", default="typical", help="driver preset: calm, typical, brisk")
     p.add_argument("--kp", type=float, default=None)
     p.add_argument("--horizon-s", type=float, default=None)
@@ -79,7 +82,8 @@ def run(args: argparse.Namespace) -> int:
         preview_noise_std_mps=args.preview_noise_std_mps, seed=args.seed, soc_points=args.soc_points,
         control_step_w=args.control_step_w, soc_init=args.soc_init, soc_min=args.soc_min,
         vehicle=args.vehicle, grid_co2_g_per_kwh=args.grid_co2_g_per_kwh, round_trips=round_trips,
-        use_grade=not args.no_grade, driver=args.driver, compare_routes=args.compare_routes,
+        use_grade=not args.no_grade, allow_gaps=args.allow_gaps, driver=args.driver,
+        compare_routes=args.compare_routes,
         full_velocity=args.full_velocity,
     )
     tty = sys.stderr.isatty()
@@ -105,7 +109,8 @@ def format_plan(p: dict[str, Any]) -> str:
         f"region      {p['region']}   route cost: {r['cost']}",
         f"route       {r['length_m'] / 1000:.2f} km one way, free-flow {r['free_flow_time_s'] / 60:.1f} min",
         f"roads       {roads}",
-        f"grade       source {e['grade_source']}, ascent {e['ascent_m']:.0f} m, descent {e['descent_m']:.0f} m",
+        f"grade       source {e['grade_source']}, ascent {e['ascent_m']:.0f} m, descent {e['descent_m']:.0f} m"
+        + (f"; {e['length_without_dem_m']:.0f} m without DEM (elevation held)" if e.get("length_without_dem_m") else ""),
         f"trip        {trip['distance_m'] / 1000:.2f} km ({trip['distance_mi']:.2f} mi), {trip['duration_s'] / 60:.1f} min"
         + (f", {trip['round_trips']} round trips" if trip["round_trips"] else ""),
         f"velocity    average moving speed {v['statistics']['average_moving_speed_mps'] / MPS_PER_MPH:.1f} mph, "

@@ -20,7 +20,7 @@ def register(subparsers) -> None:
         "route", help="shortest or fastest route between two points",
         description="Route between two points of a region (uniform-cost search on the "
         "OpenStreetMap road graph). Map data © OpenStreetMap contributors.")
-    p.add_argument("--region", required=True, help="bundled region name (columbus, portland, andorra)")
+    p.add_argument("--region", required=True, help="region (bundled: columbus, portland, andorra; yours: phev-planner regions list)")
     p.add_argument("--from", dest="origin", required=True, type=latlon, metavar="LAT,LON")
     p.add_argument("--to", dest="destination", required=True, type=latlon, metavar="LAT,LON")
     p.add_argument("--cost", choices=("distance", "time"), default="distance")

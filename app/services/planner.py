@@ -70,6 +70,7 @@ class PlanOptions:
     driver: str = "typical"
     compare_routes: bool = False
     full_velocity: bool = False
+    allow_gaps: bool = False  # a route leaving the DEM holds the nearest valid elevation
 
     def validate(self) -> None:
         from simcore.strategies import list_strategies
@@ -147,34 +148,46 @@ def route_legs(region, points, cost: str, vehicle, grid):
     return legs
 
 
-def join_profiles(region, legs, use_grade: bool):
-    """Road profiles of consecutive legs as one distance-indexed profile (a dict of arrays)."""
-    from gis.profile import road_profile
+def join_profiles(region, legs, use_grade: bool, allow_gaps: bool = False):
+    """Road profiles of consecutive legs as one distance-indexed profile (a dict of arrays).
 
-    parts = [road_profile(region, leg, use_grade=use_grade) for leg in legs]
+    ``allow_gaps``: where the route leaves the DEM (or crosses a void longer than 100 m) the
+    nearest valid elevation is held (:func:`gis.profile.road_profile` ``on_missing="flag"``)
+    instead of failing; ``length_without_dem_m`` says over how much of the route.
+    """
+    from gis.profile import FLAG_OUTSIDE_DEM, road_profile
+
+    on_missing = "flag" if allow_gaps else "error"
+    parts = [road_profile(region, leg, use_grade=use_grade, on_missing=on_missing) for leg in legs]
     if len(parts) == 1:
         p = parts[0]
-        return {k: getattr(p, k) for k in ("distance_m", "elevation_m", "grade", "speed_limit_mps", "curvature_1_m",
-                                           "stop_distance_m", "stop_kind", "turn_angle_deg", "grade_source",
-                                           "ascent_m", "descent_m")}
-    out: dict[str, Any] = {k: [] for k in ("distance_m", "elevation_m", "grade", "speed_limit_mps", "curvature_1_m")}
-    stops_d: list[float] = []
-    stops_k: list[str] = []
-    stops_a: list[float] = []
-    offset = 0.0
-    for i, p in enumerate(parts):
-        skip = 1 if i else 0
-        out["distance_m"].append(p.distance_m[skip:] + offset)
-        for k in ("elevation_m", "grade", "speed_limit_mps", "curvature_1_m"):
-            out[k].append(getattr(p, k)[skip:])
-        stops_d.extend((p.stop_distance_m + offset).tolist())
-        stops_k.extend(p.stop_kind)
-        stops_a.extend(p.turn_angle_deg.tolist())
-        offset += float(p.distance_m[-1])
-    res: dict[str, Any] = {k: np.concatenate(v) for k, v in out.items()}
-    res.update(stop_distance_m=np.array(stops_d), stop_kind=tuple(stops_k), turn_angle_deg=np.array(stops_a),
-               grade_source=parts[0].grade_source, ascent_m=sum(p.ascent_m for p in parts),
-               descent_m=sum(p.descent_m for p in parts))
+        res = {k: getattr(p, k) for k in ("distance_m", "elevation_m", "grade", "speed_limit_mps", "curvature_1_m",
+                                          "stop_distance_m", "stop_kind", "turn_angle_deg", "grade_source",
+                                          "ascent_m", "descent_m", "elevation_flags")}
+    else:
+        out: dict[str, Any] = {k: [] for k in ("distance_m", "elevation_m", "grade", "speed_limit_mps",
+                                               "curvature_1_m", "elevation_flags")}
+        stops_d: list[float] = []
+        stops_k: list[str] = []
+        stops_a: list[float] = []
+        offset = 0.0
+        for i, p in enumerate(parts):
+            skip = 1 if i else 0
+            out["distance_m"].append(p.distance_m[skip:] + offset)
+            for k in ("elevation_m", "grade", "speed_limit_mps", "curvature_1_m", "elevation_flags"):
+                out[k].append(getattr(p, k)[skip:])
+            stops_d.extend((p.stop_distance_m + offset).tolist())
+            stops_k.extend(p.stop_kind)
+            stops_a.extend(p.turn_angle_deg.tolist())
+            offset += float(p.distance_m[-1])
+        res = {k: np.concatenate(v) for k, v in out.items()}
+        res.update(stop_distance_m=np.array(stops_d), stop_kind=tuple(stops_k), turn_angle_deg=np.array(stops_a),
+                   grade_source=parts[0].grade_source, ascent_m=sum(p.ascent_m for p in parts),
+                   descent_m=sum(p.descent_m for p in parts))
+    outside = (np.asarray(res["elevation_flags"]) == FLAG_OUTSIDE_DEM).astype(float)
+    ds = np.diff(np.asarray(res["distance_m"], dtype=float))
+    # a segment counts in full when both its ends lie outside the DEM, half when one does
+    res["length_without_dem_m"] = float(np.sum(ds * 0.5 * (outside[:-1] + outside[1:]))) if ds.size else 0.0
     return res
 
 
@@ -260,7 +273,7 @@ def plan(
 
     report("profile", 1 / n_stages)
     t = time.perf_counter()
-    prof = join_profiles(region, legs, opts.use_grade)
+    prof = join_profiles(region, legs, opts.use_grade, opts.allow_gaps)
     timings["profile"] = time.perf_counter() - t
 
     report("velocity", 2 / n_stages)
@@ -308,6 +321,7 @@ def plan(
             "grade_source": prof["grade_source"],
             "ascent_m": float(prof["ascent_m"]),
             "descent_m": float(prof["descent_m"]),
+            "length_without_dem_m": round(prof["length_without_dem_m"], 1),
             "distance_m": _f(prof["distance_m"][pidx], 1),
             "elevation_m": _f(prof["elevation_m"][pidx], 2),
             "grade": _f(prof["grade"][pidx], 5),
@@ -345,7 +359,7 @@ def compare_routes(region, vehicle, points, opts: PlanOptions) -> list[dict[str,
     rows = []
     for cost in ROUTE_COSTS:
         legs = route_legs(region, points, cost, vehicle, opts.grid_co2_g_per_kwh)
-        prof = join_profiles(region, legs, opts.use_grade)
+        prof = join_profiles(region, legs, opts.use_grade, opts.allow_gaps)
         cycle = cycle_from_profile(prof, opts, name=f"{cost} route")
         problem = TripProblem.create(cycle, vehicle, soc_init=opts.soc_init, soc_min=opts.soc_min,
                                      grid_co2_g_per_kwh=opts.grid_co2_g_per_kwh)

@@ -63,7 +63,7 @@ def preflight_plan(origin: tuple[float, float], destination: tuple[float, float]
     vehicle = load_vehicle(opts.vehicle)
     points = [tuple(origin), *[tuple(p) for p in opts.via], tuple(destination)]
     legs = planner.route_legs(region, points, opts.route_cost, vehicle, opts.grid_co2_g_per_kwh)
-    prof = planner.join_profiles(region, legs, opts.use_grade)
+    prof = planner.join_profiles(region, legs, opts.use_grade, opts.allow_gaps)
     cycle = planner.cycle_from_profile(prof, opts, name="preflight")
     n = int(cycle.time_s.shape[0])
     check_steps(n, settings.max_profile_points, "the predicted velocity of this trip")
