@@ -40,11 +40,13 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def configure_catalogue() -> None:
-    """Point the region catalogue at the user's regions folder (``PHEV_REGIONS_DIR``)."""
+    """Point the catalogue at the user's regions folder (``PHEV_REGIONS_DIR``) and the store's
+    vehicles (``PHEV_STORE_PATH``), as the server does."""
+    from app.services.user_vehicles import configure_process
     from app.settings import Settings
-    from gis.regions import set_user_regions_dir
 
-    set_user_regions_dir(Settings().regions_folder)
+    settings = Settings()
+    configure_process(settings.store_file, settings.regions_folder)
 
 
 def main(argv: list[str] | None = None) -> int:

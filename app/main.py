@@ -99,8 +99,12 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     """The application, configured by ``settings`` (default: from the environment)."""
     settings = settings or get_settings()
     metrics = Metrics()
+    from app.services.user_vehicles import configure_process
+
+    catalogue_paths = (str(settings.store_file), str(settings.regions_folder))
+    configure_process(*catalogue_paths)  # stored vehicles and user regions, here and in each worker
     services = Services(settings=settings, store=Store(settings.store_file),
-                        runner=JobRunner(settings.executor, settings.workers, settings.warmup),
+                        runner=JobRunner(settings.executor, settings.workers, settings.warmup, catalogue_paths),
                         metrics=metrics)
     metrics.gauge("phev_jobs_pending", "Plans and simulations queued or running.", lambda: services.runner.pending)
     metrics.gauge("phev_ready", "1 when the service is ready.", lambda: 1.0 if services.ready else 0.0)
@@ -122,7 +126,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             {"name": "simulations", "description": "Strategies on a drive cycle or an uploaded profile"},
             {"name": "routes", "description": "Routing on the bundled road graphs"},
             {"name": "elevation", "description": "DEM elevation and grade"},
-            {"name": "catalogue", "description": "Bundled cycles, vehicles, regions and strategies"},
+            {"name": "vehicles", "description": "Bundled and stored vehicles: documents of one schema"},
+            {"name": "catalogue", "description": "Bundled cycles, regions and strategies"},
             {"name": "reports", "description": "HTML report pages and SVG charts"},
             {"name": "health", "description": "Liveness, readiness and metrics"},
         ],
@@ -133,9 +138,18 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     _extra_schemas(app)
 
     from app.middleware import LimitsAndMetrics
-    from app.routes import catalogue, elevation, health, plans, reports, routes, simulations
+    from app.routes import (
+        catalogue,
+        elevation,
+        health,
+        plans,
+        reports,
+        routes,
+        simulations,
+        vehicles,
+    )
 
     app.add_middleware(LimitsAndMetrics, metrics=metrics, max_body_bytes=settings.max_body_bytes)
-    for module in (plans, simulations, routes, elevation, catalogue, reports, health):
+    for module in (plans, simulations, routes, elevation, vehicles, catalogue, reports, health):
         app.include_router(module.router)
     return app

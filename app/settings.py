@@ -29,6 +29,7 @@ class Settings(BaseSettings):
     port: int = Field(default=8000, ge=0, le=65535, description="port `phev-planner serve` binds")
     data_dir: Path = Field(default_factory=default_data_dir, description="folder for the plan store")
     store_path: Path | None = Field(default=None, description="SQLite file of plans and jobs (default <data_dir>/plans.sqlite)")
+    max_stored_vehicles: int = Field(default=1000, ge=0, description="most vehicles POST /v1/vehicles may store")
     regions_dir: Path | None = Field(default=None, description="folder of user regions (`phev-planner regions add`; default <data_dir>/regions)")
     max_body_bytes: int = Field(default=2_000_000, gt=0, description="largest request body [bytes]")
     max_profile_points: int = Field(default=50_000, ge=2, description="most samples of a speed profile (uploaded or predicted, after round trips)")

@@ -35,6 +35,13 @@ CREATE TABLE IF NOT EXISTS jobs (
     error_json TEXT,
     plan_id TEXT
 );
+CREATE TABLE IF NOT EXISTS vehicles (
+    id TEXT PRIMARY KEY,
+    created_at REAL NOT NULL,
+    name TEXT NOT NULL,
+    document_json TEXT NOT NULL,
+    summary_json TEXT NOT NULL
+);
 """
 
 UNFINISHED = ("queued", "running")
@@ -85,6 +92,38 @@ class Store:
     def count_plans(self) -> int:
         with self._db() as db:
             return int(db.execute("SELECT count(*) FROM plans").fetchone()[0])
+
+    # ---- vehicles (user vehicle documents, POST /v1/vehicles) --------------------------
+    def save_vehicle(self, vehicle_id: str, document: dict[str, Any], summary: dict[str, Any]) -> float:
+        now = time.time()
+        with self._db() as db:
+            db.execute("INSERT INTO vehicles VALUES (?, ?, ?, ?, ?)",
+                       (vehicle_id, now, str(document.get("name", "")), json.dumps(document), json.dumps(summary)))
+        return now
+
+    def get_vehicle(self, vehicle_id: str) -> tuple[float, dict[str, Any]] | None:
+        """(created_at, document) of a stored vehicle, or None."""
+        with self._db() as db:
+            row = db.execute("SELECT created_at, document_json FROM vehicles WHERE id = ?", (vehicle_id,)).fetchone()
+        return None if row is None else (row["created_at"], json.loads(row["document_json"]))
+
+    def list_vehicles(self) -> list[dict[str, Any]]:
+        """Summaries of the stored vehicles, oldest first."""
+        with self._db() as db:
+            rows = db.execute("SELECT summary_json FROM vehicles ORDER BY created_at, id").fetchall()
+        return [json.loads(r["summary_json"]) for r in rows]
+
+    def vehicle_ids(self) -> list[str]:
+        with self._db() as db:
+            return [r[0] for r in db.execute("SELECT id FROM vehicles ORDER BY created_at, id").fetchall()]
+
+    def count_vehicles(self) -> int:
+        with self._db() as db:
+            return int(db.execute("SELECT count(*) FROM vehicles").fetchone()[0])
+
+    def delete_vehicle(self, vehicle_id: str) -> bool:
+        with self._db() as db:
+            return db.execute("DELETE FROM vehicles WHERE id = ?", (vehicle_id,)).rowcount > 0
 
     # ---- jobs --------------------------------------------------------------------------
     def create_job(self, job_id: str, kind: str, request: dict[str, Any]) -> None:

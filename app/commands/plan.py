@@ -52,7 +52,8 @@ def register(subparsers: Any) -> None:
     p.add_argument("--control-step-w", type=float, default=None, help="control resolution [W]")
     p.add_argument("--soc-init", type=float, default=None)
     p.add_argument("--soc-min", type=float, default=None)
-    p.add_argument("--vehicle", default="challenge_x_phev")
+    p.add_argument("--vehicle", default="challenge_x_phev", metavar="ID_OR_FILE",
+                   help="bundled or stored vehicle id, or a vehicle TOML file (phev-planner vehicles new)")
     p.add_argument("--grid-co2-g-per-kwh", type=float, default=None)
     p.add_argument("--compare-routes", action="store_true",
                    help="also show the CO2 of the distance, time and co2 routes side by side")
@@ -92,7 +93,14 @@ def run(args: argparse.Namespace) -> int:
         if tty or not args.json:
             print(f"[{frac:4.0%}] {stage}", file=sys.stderr, flush=True)
 
-    result = plan(origin, dest, opts, progress=progress)
+    from pathlib import Path
+
+    vehicle = None
+    if Path(args.vehicle).suffix == ".toml" or Path(args.vehicle).is_file():
+        from simcore.vehicle import load_vehicle
+
+        vehicle = load_vehicle(args.vehicle)
+    result = plan(origin, dest, opts, progress=progress, vehicle=vehicle)
     if args.json:
         print(json.dumps(result))
     else:

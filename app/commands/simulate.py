@@ -35,7 +35,7 @@ def register(subparsers: Any) -> None:
                    help="append the cycle reversed (grade sign flipped): zero net elevation")
     p.add_argument("--strategy", default="ev_cs", help="strategy name (default ev_cs)")
     p.add_argument("--vehicle", default="challenge_x_phev", metavar="PATH_OR_ID",
-                   help="bundled vehicle id or a vehicle TOML path")
+                   help="bundled or stored vehicle id, or a vehicle TOML file (phev-planner vehicles new)")
     p.add_argument("--soc-init", type=float, default=None, help="initial SOC (default the vehicle's 0.95)")
     p.add_argument("--soc-min", type=float, default=None, help="lowest SOC (default the vehicle's 0.25)")
     p.add_argument("--grid-co2-g-per-kwh", type=float, default=None,
@@ -78,7 +78,7 @@ def run(args: argparse.Namespace) -> int:
             strategy = get_strategy(args.strategy, control_step_w=args.control_step_w, **options)
         problem_kw["control_step_w"] = args.control_step_w
     problem = TripProblem.create(
-        cycle, args.vehicle, soc_init=args.soc_init, soc_min=args.soc_min,
+        cycle, _vehicle(args.vehicle), soc_init=args.soc_init, soc_min=args.soc_min,
         grid_co2_g_per_kwh=args.grid_co2_g_per_kwh, **problem_kw,
     )
     result = strategy.solve(problem)
@@ -91,6 +91,19 @@ def run(args: argparse.Namespace) -> int:
     else:
         print(format_summary(summary))
     return 0
+
+
+def _vehicle(arg: str):
+    """A vehicle TOML file by path, else a bundled or stored vehicle id."""
+    from pathlib import Path
+
+    from simcore.vehicle import load_vehicle
+
+    if Path(arg).suffix == ".toml" or Path(arg).is_file():
+        return load_vehicle(arg)
+    from app.services.user_vehicles import lookup_vehicle
+
+    return lookup_vehicle(arg)
 
 
 def write_trace(path: str, columns: dict[str, Any]) -> None:

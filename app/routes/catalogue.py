@@ -8,7 +8,7 @@ from starlette.concurrency import run_in_threadpool
 from app.deps import ServicesDep
 from app.problems import ApiProblem
 from app.routes import ERRORS
-from app.schemas import CycleDetail, CycleInfo, RegionInfo, StrategyInfo, VehicleInfo
+from app.schemas import CycleDetail, CycleInfo, RegionInfo, StrategyInfo
 
 router = APIRouter(prefix="/v1", tags=["catalogue"], responses={k: ERRORS[k] for k in (404, 500)})
 
@@ -36,19 +36,6 @@ async def get_cycle(name: str, svc: ServicesDep):
     if name not in cycles:
         raise _not_found("cycle", name, cycles)
     return await run_in_threadpool(_cycle_detail, name, cycles[name])
-
-
-@router.get("/vehicles", response_model=list[VehicleInfo], summary="Bundled vehicles")
-async def list_vehicles(svc: ServicesDep):
-    return list(svc.catalogue["vehicles"].values())
-
-
-@router.get("/vehicles/{vehicle_id}", response_model=VehicleInfo, summary="One vehicle")
-async def get_vehicle(vehicle_id: str, svc: ServicesDep):
-    vehicles = svc.catalogue["vehicles"]
-    if vehicle_id not in vehicles:
-        raise _not_found("vehicle", vehicle_id, vehicles)
-    return vehicles[vehicle_id]
 
 
 @router.get("/regions", response_model=list[RegionInfo], summary="Bundled regions (bounds, attribution, has_dem)")

@@ -80,7 +80,7 @@ def warm_up(strategies: bool = True) -> dict[str, float]:
     return t
 
 
-def init_worker(warm: bool, numba_threads: int = 1) -> None:
+def init_worker(warm: bool, numba_threads: int = 1, catalogue: tuple[str | None, str | None] = (None, None)) -> None:
     """Worker start: limit numba's threads, then warm up.
 
     The DP's backward pass opens one parallel region per time step; with more numba threads
@@ -89,6 +89,9 @@ def init_worker(warm: bool, numba_threads: int = 1) -> None:
     """
     import numba
 
+    from app.services.user_vehicles import configure_process
+
+    configure_process(*catalogue)  # stored vehicles (store path) and user regions (folder)
     numba.set_num_threads(max(1, min(numba_threads, int(numba.config.NUMBA_NUM_THREADS))))  # type: ignore[attr-defined]
     if warm:
         warm_up()
@@ -137,11 +140,12 @@ def run_plan(store_path: str, job_id: str, request: dict[str, Any], options: dic
 def run_simulation(cycle, vehicle: str, strategies: list[tuple[str, dict[str, Any]]],
                    problem_kw: dict[str, Any], include_trace: bool) -> dict[str, Any]:
     """Worker: each strategy on one drive cycle."""
+    from app.services.user_vehicles import lookup_vehicle
     from simcore.simulate import TripProblem
     from simcore.strategies import get_strategy
 
     try:
-        problem = TripProblem.create(cycle, vehicle, **problem_kw)
+        problem = TripProblem.create(cycle, lookup_vehicle(vehicle), **problem_kw)
         results: dict[str, Any] = {}
         timings: dict[str, float] = {}
         for name, opts in strategies:
@@ -163,8 +167,10 @@ def run_simulation(cycle, vehicle: str, strategies: list[tuple[str, dict[str, An
 class JobRunner:
     """The pool, and how many submissions are pending."""
 
-    def __init__(self, kind: str, workers: int, warm: bool) -> None:
+    def __init__(self, kind: str, workers: int, warm: bool,
+                 catalogue: tuple[str | None, str | None] = (None, None)) -> None:
         self.kind, self.workers, self.warm = kind, workers, warm
+        self.catalogue = catalogue  # (store path, regions folder) each worker is pointed at
         self._executor: Executor | None = None
         self._lock = threading.Lock()
         self.pending = 0
@@ -176,7 +182,7 @@ class JobRunner:
             return ThreadPoolExecutor(self.workers, thread_name_prefix="phev-worker")
         threads = max(1, (os.cpu_count() or 1) // self.workers)
         return ProcessPoolExecutor(self.workers, mp_context=multiprocessing.get_context("spawn"),
-                                   initializer=init_worker, initargs=(self.warm, threads))
+                                   initializer=init_worker, initargs=(self.warm, threads, self.catalogue))
 
     def start(self) -> list[Future]:
         """Start the pool; the returned futures finish when every worker is warm."""

@@ -238,6 +238,7 @@ def plan(
     destination: tuple[float, float],
     options: PlanOptions | None = None,
     progress: Progress | None = None,
+    vehicle: Any = None,
 ) -> dict[str, Any]:
     """Compute a trip plan (a JSON-ready dict; see module docstring for the stages).
 
@@ -247,13 +248,15 @@ def plan(
     options : PlanOptions
     progress : callable(stage, fraction), optional
         Called as each stage starts (fraction of the stages done, 0-1).
+    vehicle : simcore.vehicle.Vehicle, optional
+        Use this vehicle (e.g. loaded from a TOML file) instead of looking up ``options.vehicle``.
     """
+    from app.services.user_vehicles import lookup_vehicle
     from gis.regions import load_region
     from simcore.cycle_stats import cycle_statistics
     from simcore.simulate import TripProblem
     from simcore.strategies import get_strategy
     from simcore.units import M_PER_MI
-    from simcore.vehicle import load_vehicle
 
     opts = options or PlanOptions()
     opts.validate()
@@ -265,7 +268,8 @@ def plan(
     report("route", 0.0)
     t = time.perf_counter()
     region = load_region(opts.region)
-    vehicle = load_vehicle(opts.vehicle)
+    if vehicle is None:
+        vehicle = lookup_vehicle(opts.vehicle)
     points = [tuple(origin), *[tuple(p) for p in opts.via], tuple(destination)]
     legs = route_legs(region, points, opts.route_cost, vehicle, opts.grid_co2_g_per_kwh)
     route_json = _route_json(legs, region)

@@ -54,13 +54,13 @@ def preflight_plan(origin: tuple[float, float], destination: tuple[float, float]
                    settings: Settings) -> WorkEstimate:
     """Route, profile and velocity once, to check limits; raises the planner's own errors."""
     from app.services import planner
+    from app.services.user_vehicles import lookup_vehicle
     from gis.regions import load_region
-    from simcore.vehicle import load_vehicle
 
     opts = planner.PlanOptions(**options)
     opts.validate()
     region = load_region(opts.region)
-    vehicle = load_vehicle(opts.vehicle)
+    vehicle = lookup_vehicle(opts.vehicle)
     points = [tuple(origin), *[tuple(p) for p in opts.via], tuple(destination)]
     legs = planner.route_legs(region, points, opts.route_cost, vehicle, opts.grid_co2_g_per_kwh)
     prof = planner.join_profiles(region, legs, opts.use_grade, opts.allow_gaps)

@@ -392,7 +392,7 @@ def test_catalogue(client):
     assert len(udds["speed_mps"]) == udds["n_samples"] == 1370
     vehicles = client.get("/v1/vehicles").json()
     assert vehicles[0]["id"] == "challenge_x_phev"
-    assert client.get("/v1/vehicles/challenge_x_phev").json()["battery_energy_kwh"] > 9
+    assert client.get("/v1/vehicles/challenge_x_phev/summary").json()["battery_energy_kwh"] > 9
     regions = {r["name"]: r for r in client.get("/v1/regions").json()}
     assert not regions["columbus"]["has_dem"] and regions["portland"]["has_dem"]
     assert len(regions["columbus"]["bounds_deg"]) == 4 and regions["columbus"]["attribution"]

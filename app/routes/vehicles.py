@@ -1,0 +1,127 @@
+"""``/v1/vehicles``: bundled and stored vehicles as documents of one schema.
+
+``POST /v1/vehicles`` takes a vehicle document (the TOML schema as JSON; maps by bundled name
+or inline arrays with units) and stores it under a new id (201, ``Location``);
+``GET /v1/vehicles/{id}`` returns any vehicle in that same schema, so a client can fetch one,
+change a value and post it back; ``DELETE`` removes a stored one.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from fastapi import APIRouter, Response
+from pydantic import Field
+from starlette.concurrency import run_in_threadpool
+
+from app.deps import ServicesDep
+from app.problems import ApiProblem
+from app.routes import ERRORS
+from app.schemas import VehicleInfo
+from simcore.vehicle_schema import VehicleSpec
+
+router = APIRouter(prefix="/v1", tags=["vehicles"], responses={k: ERRORS[k] for k in (404, 413, 422, 500)})
+
+
+class VehicleDocument(VehicleSpec):
+    """A vehicle document (the schema of ``template.toml``; docs/VEHICLE.md). On POST ``id`` is
+    optional and ignored: the server assigns one."""
+
+    id: str | None = Field(None, max_length=100, description="ignored on POST (the server assigns the id)")  # type: ignore[assignment]
+
+
+class VehicleCreated(VehicleInfo):
+    links: dict[str, str]
+
+
+def _not_found(vehicle_id: str) -> ApiProblem:
+    return ApiProblem(404, "unknown-vehicle", "Unknown vehicle",
+                      f"unknown vehicle {vehicle_id!r}; GET /v1/vehicles lists the bundled and stored ones")
+
+
+def _links(vehicle_id: str) -> dict[str, str]:
+    return {"self": f"/v1/vehicles/{vehicle_id}", "summary": f"/v1/vehicles/{vehicle_id}/summary"}
+
+
+def _create(svc, body: VehicleDocument) -> dict[str, Any]:
+    from app.services.user_vehicles import new_vehicle_id
+    from simcore.vehicle import check_vehicle, vehicle_document, vehicle_from_document
+
+    limit = svc.settings.max_stored_vehicles
+    if svc.store.count_vehicles() >= limit:
+        raise ApiProblem(507, "vehicle-store-full", "Too many stored vehicles",
+                         f"the store holds {limit} vehicles (PHEV_MAX_STORED_VEHICLES); delete some first")
+    vehicle_id = new_vehicle_id()
+    doc = body.model_dump(mode="json", exclude_none=True) | {"id": vehicle_id}
+    problems = check_vehicle(doc, None)
+    if problems:
+        errors = [{"field": p.key or "body", "in": "body", "message": p.message, "type": "invalid-vehicle"}
+                  for p in problems]
+        raise ApiProblem(422, "invalid-vehicle", "Invalid vehicle",
+                         "; ".join(f"{e['field']}: {e['message']}" for e in errors), errors=errors)
+    vehicle = vehicle_from_document(doc, None, "posted vehicle")
+    summary = vehicle.summary() | {"source": "stored"}
+    svc.store.save_vehicle(vehicle_id, vehicle_document(vehicle), summary)
+    return summary | {"links": _links(vehicle_id)}
+
+
+@router.post("/vehicles", status_code=201, response_model=VehicleCreated, summary="Store a vehicle",
+             responses={507: ERRORS[500] | {"description": "The store holds PHEV_MAX_STORED_VEHICLES already"}})
+async def create_vehicle(body: VehicleDocument, svc: ServicesDep, response: Response):
+    """Validate a vehicle document and store it under a new id. Maps are bundled map names
+    (``GET /v1/vehicles/challenge_x_phev`` shows them) or inline arrays with units, never
+    paths; every problem is listed in ``errors`` with its key. Use the id as ``vehicle`` in
+    plans and simulations."""
+    out = await run_in_threadpool(_create, svc, body)
+    response.headers["Location"] = out["links"]["self"]
+    return out
+
+
+def _summaries(svc) -> list[dict[str, Any]]:
+    bundled = [v | {"source": "bundled"} for v in svc.catalogue["vehicles"].values()]
+    return bundled + svc.store.list_vehicles()
+
+
+@router.get("/vehicles", response_model=list[VehicleInfo], summary="Bundled and stored vehicles")
+async def list_vehicles(svc: ServicesDep):
+    return await run_in_threadpool(_summaries, svc)
+
+
+def _document(svc, vehicle_id: str) -> dict[str, Any] | None:
+    from simcore.vehicle import load_vehicle, vehicle_document
+
+    if vehicle_id in svc.catalogue["vehicles"]:
+        return vehicle_document(load_vehicle(vehicle_id))
+    found = svc.store.get_vehicle(vehicle_id)
+    return None if found is None else found[1]
+
+
+@router.get("/vehicles/{vehicle_id}", summary="One vehicle as a document (the schema POST takes)")
+async def get_vehicle(vehicle_id: str, svc: ServicesDep) -> dict[str, Any]:
+    """The vehicle document: change a value and ``POST /v1/vehicles`` it to make a variant."""
+    doc = await run_in_threadpool(_document, svc, vehicle_id)
+    if doc is None:
+        raise _not_found(vehicle_id)
+    return doc
+
+
+@router.get("/vehicles/{vehicle_id}/summary", response_model=VehicleInfo, summary="One vehicle's headline numbers")
+async def get_vehicle_summary(vehicle_id: str, svc: ServicesDep):
+    if vehicle_id in svc.catalogue["vehicles"]:
+        return svc.catalogue["vehicles"][vehicle_id] | {"source": "bundled"}
+    from app.services.user_vehicles import stored_vehicle
+
+    vehicle = await run_in_threadpool(stored_vehicle, vehicle_id)
+    if vehicle is None:
+        raise _not_found(vehicle_id)
+    return vehicle.summary() | {"source": "stored"}
+
+
+@router.delete("/vehicles/{vehicle_id}", status_code=204, summary="Delete a stored vehicle",
+               responses={409: ERRORS[422] | {"description": "A bundled vehicle (cannot be deleted)"}})
+async def delete_vehicle(vehicle_id: str, svc: ServicesDep):
+    if vehicle_id in svc.catalogue["vehicles"]:
+        raise ApiProblem(409, "bundled-vehicle", "Bundled vehicle", f"{vehicle_id!r} is bundled and cannot be deleted")
+    if not await run_in_threadpool(svc.store.delete_vehicle, vehicle_id):
+        raise _not_found(vehicle_id)
+    return Response(status_code=204)
