@@ -309,12 +309,22 @@ class VehicleInfo(BaseModel):
     name: str
 
 
+class DemCoverage(BaseModel):
+    bounds_deg: list[float] = Field(description="the DEM's own [min_lon, min_lat, max_lon, max_lat] [deg]")
+    node_share: float = Field(description="share of the road graph's nodes with a valid elevation [-]")
+    nodes_covered: int
+    nodes_outside: int
+    nodes_void: int
+
+
 class RegionInfo(BaseModel):
     model_config = ConfigDict(extra="allow")
     name: str
-    bounds_deg: list[float] = Field(description="[min_lon, min_lat, max_lon, max_lat] [deg]")
+    bounds_deg: list[float] = Field(description="the road network's [min_lon, min_lat, max_lon, max_lat] [deg]")
     attribution: str
     has_dem: bool
+    dem: DemCoverage | None = Field(None, description="the DEM's coverage (null without a DEM)")
+    source: str = Field("bundled", description='"bundled" or "user" (phev-planner regions add)')
 
 
 class StrategyInfo(BaseModel):

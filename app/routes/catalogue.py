@@ -1,6 +1,8 @@
-"""``/v1/cycles``, ``/v1/vehicles``, ``/v1/regions``, ``/v1/strategies``: what is bundled."""
+"""``/v1/cycles``, ``/v1/regions``, ``/v1/strategies``: the catalogue (``/v1/vehicles`` is its own router)."""
 
 from __future__ import annotations
+
+import logging
 
 from fastapi import APIRouter
 from starlette.concurrency import run_in_threadpool
@@ -10,6 +12,7 @@ from app.problems import ApiProblem
 from app.routes import ERRORS
 from app.schemas import CycleDetail, CycleInfo, RegionInfo, StrategyInfo
 
+log = logging.getLogger("phev_planner.api")
 router = APIRouter(prefix="/v1", tags=["catalogue"], responses={k: ERRORS[k] for k in (404, 500)})
 
 
@@ -38,14 +41,32 @@ async def get_cycle(name: str, svc: ServicesDep):
     return await run_in_threadpool(_cycle_detail, name, cycles[name])
 
 
-@router.get("/regions", response_model=list[RegionInfo], summary="Bundled regions (bounds, attribution, has_dem)")
+def _region_summaries(svc) -> dict[str, dict]:
+    """Bundled regions (loaded at start-up) and the user's, read from the regions folder now:
+    a region added with `phev-planner regions add` while the server runs is listed at once."""
+    from gis.regions import list_user_regions, load_region
+
+    out = {name: s | {"source": "bundled"} for name, s in svc.catalogue["regions"].items()
+           if s.get("source", "bundled") == "bundled"}
+    for name in list_user_regions():
+        try:
+            out[name] = load_region(name).summary()
+        except (OSError, ValueError) as exc:  # a broken user folder must not hide the others
+            log.warning("user region %r cannot be loaded: %s", name, exc)
+    return out
+
+
+@router.get("/regions", response_model=list[RegionInfo],
+            summary="Bundled and user regions (road bounds, DEM coverage, attribution)")
 async def list_regions(svc: ServicesDep):
-    return list(svc.catalogue["regions"].values())
+    """``bounds_deg`` is the road network's extent; ``dem`` gives the DEM's own bounds and the
+    share of road nodes it covers (null without a DEM)."""
+    return list((await run_in_threadpool(_region_summaries, svc)).values())
 
 
 @router.get("/regions/{name}", response_model=RegionInfo, summary="One region")
 async def get_region(name: str, svc: ServicesDep):
-    regions = svc.catalogue["regions"]
+    regions = await run_in_threadpool(_region_summaries, svc)
     if name not in regions:
         raise _not_found("region", name, regions)
     return regions[name]

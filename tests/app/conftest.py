@@ -19,6 +19,15 @@ BROADWAY = {"lat_deg": 40.0309, "lon_deg": -83.0291}
 SHORT_PLAN = {"origin": KINNEAR, "destination": BROADWAY, "region": "columbus", "strategies": ["ev_cs", "aecms"]}
 
 
+@pytest.fixture(scope="session", autouse=True)
+def _regions_dir(tmp_path_factory):
+    """User regions of these tests live in a temporary folder, never in the user's data dir."""
+    mp = pytest.MonkeyPatch()
+    mp.setenv("PHEV_REGIONS_DIR", str(tmp_path_factory.mktemp("regions")))
+    yield
+    mp.undo()
+
+
 @pytest.fixture(scope="module")
 def api_settings(tmp_path_factory):
     from app.settings import Settings
