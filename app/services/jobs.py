@@ -141,7 +141,7 @@ def run_simulation(cycle, vehicle: str, strategies: list[tuple[str, dict[str, An
                    problem_kw: dict[str, Any], include_trace: bool) -> dict[str, Any]:
     """Worker: each strategy on one drive cycle."""
     from app.services.user_vehicles import lookup_vehicle
-    from simcore.simulate import TripProblem
+    from simcore.problem import TripProblem
     from simcore.strategies import get_strategy
 
     try:
