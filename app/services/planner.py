@@ -286,6 +286,7 @@ def plan(
     options: PlanOptions | None = None,
     progress: Progress | None = None,
     vehicle: Any = None,
+    region: Any = None,
 ) -> dict[str, Any]:
     """Compute a trip plan (a JSON-ready dict; see module docstring for the stages).
 
@@ -297,6 +298,9 @@ def plan(
         Called as each stage starts (fraction of the stages done, 0-1).
     vehicle : simcore.vehicle.Vehicle, optional
         Use this vehicle (e.g. loaded from a TOML file) instead of looking up ``options.vehicle``.
+    region : gis.regions.Region, optional
+        Use this region (e.g. from :func:`gis.regions.region_from_paths`) instead of looking up
+        ``options.region``.
     """
     from app.services.user_vehicles import lookup_vehicle
     from gis.regions import load_region
@@ -314,7 +318,8 @@ def plan(
 
     report("route", 0.0)
     t = time.perf_counter()
-    region = load_region(opts.region)
+    if region is None:
+        region = load_region(opts.region)
     if vehicle is None:
         vehicle = lookup_vehicle(opts.vehicle)
     points = [tuple(origin), *[tuple(p) for p in opts.via], tuple(destination)]
