@@ -110,7 +110,7 @@ class Region:
                 "bounds_deg": list(self.bounds_deg), "attribution": self.attribution,
                 "licence": self.licence, "has_dem": self.has_dem,
                 "dem_file": self.dem_path.name if self.dem_path else None,
-                "dem": dem_coverage(self), "source": self.source,
+                "dem": dem_coverage(self), "road_coverage": road_coverage(self), "source": self.source,
                 "country": self.country, "n_nodes": self.graph.n_nodes,
                 "n_edges": self.graph.n_edges, "nodes_dropped": self.graph.nodes_dropped}
 
@@ -132,6 +132,34 @@ def dem_coverage(region: Region) -> dict | None:
             "node_share": round(cov["share"], 5), "nodes_covered": cov["n_covered"],
             "nodes_outside": cov["n_outside"], "nodes_void": cov["n_void"]}
     return dict(region._cache["dem_coverage"])
+
+
+#: Grid of the road-coverage estimate (points per side of ``bounds_deg``).
+COVERAGE_GRID = 80
+
+
+def road_coverage(region: Region, max_snap_m: float | None = None) -> dict:
+    """How much of ``bounds_deg`` a point can be planned from: the share of a regular
+    80 x 80 grid over the road bounds lying within the snap distance of a road (cached).
+
+    ``bounds_deg`` is a rectangle around the roads; in a valley region (Andorra) most of it
+    is mountainside. Distances are to the snapping index's samples along the roads (within
+    half a sample spacing, a few metres, of the exact distance to the road).
+    """
+    from gis.routing import MAX_SNAP_M, snapper
+
+    snap_m = MAX_SNAP_M if max_snap_m is None else float(max_snap_m)
+    key = ("road_coverage", snap_m)
+    if key not in region._cache:
+        import numpy as np
+
+        lo0, la0, lo1, la1 = region.bounds_deg
+        lon, lat = np.meshgrid(np.linspace(lo0, lo1, COVERAGE_GRID), np.linspace(la0, la1, COVERAGE_GRID))
+        sn = snapper(region)
+        x, y = sn.proj.forward(lon.ravel(), lat.ravel())
+        d, _ = sn.tree.query(np.column_stack([x, y]))
+        region._cache[key] = {"max_snap_m": snap_m, "bbox_share": round(float(np.mean(d <= snap_m)), 4)}
+    return dict(region._cache[key])
 
 
 # --------------------------------------------------------------------------------------------
