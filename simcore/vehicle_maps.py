@@ -48,6 +48,13 @@ def bundled_maps() -> dict[str, str]:
     return out
 
 
+def _is_file(p: Any) -> bool:
+    try:
+        return bool(p.is_file())
+    except (OSError, ValueError):  # a name too long for the file system, a NUL byte ...
+        return False
+
+
 def _safe_relative(ref: str) -> bool:
     if not ref or "\\" in ref or ":" in ref or ref.startswith(("/", "~")):
         return False
@@ -72,7 +79,7 @@ def resolve_map_text(ref: str, base: Path | None) -> tuple[str, str]:
     if base is not None:
         p = Path(base) / ref
         looked.append(f"beside the vehicle file ({p})")
-        if p.is_file():
+        if _is_file(p):
             if p.stat().st_size > MAX_MAP_FILE_BYTES:
                 raise MapError(f"map file {p} is over {MAX_MAP_FILE_BYTES:,} bytes")
             try:
@@ -85,7 +92,7 @@ def resolve_map_text(ref: str, base: Path | None) -> tuple[str, str]:
         for part in PurePosixPath(ref).parts:
             t = t / part
         looked.append("in the bundled vehicles folder")
-        if t.is_file():
+        if _is_file(t):
             return t.read_text(encoding="utf-8"), f"bundled:{ref}"
         name = PurePosixPath(ref).name
         stem = name[:-4] if name.endswith(".csv") else name

@@ -125,7 +125,7 @@ class CoastdownSpec(_Section):
 
 
 class DrivelineSpec(_Section):
-    gear_ratios: list[float] = Field(min_length=1, max_length=12, description="gearbox ratios, first gear first [-]")
+    gear_ratios: list[Annotated[float, Field(gt=0.2, lt=10)]] = Field(min_length=1, max_length=12, description="gearbox ratios, first gear first [-] (each > 0.2, < 10)")
     final_drive_ratio: float = Field(gt=1, lt=10, description="front final-drive ratio [-]")
     transmission_efficiency: float = Field(gt=0.5, le=1, description="gearbox + final drive efficiency [-]")
     shift_up_engine_speed_rpm: float = Field(gt=500, lt=5000, description="economy shift rule: highest gear keeping the engine at or above this speed [rpm]")

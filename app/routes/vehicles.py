@@ -20,7 +20,7 @@ from app.routes import ERRORS
 from app.schemas import VehicleInfo
 from simcore.vehicle_schema import VehicleSpec
 
-router = APIRouter(prefix="/v1", tags=["vehicles"], responses={k: ERRORS[k] for k in (404, 413, 422, 500)})
+router = APIRouter(prefix="/v1", tags=["vehicles"], responses={k: ERRORS[k] for k in (400, 404, 413, 422, 500)})
 
 
 class VehicleDocument(VehicleSpec):

@@ -62,7 +62,8 @@ def test_a_bundled_map_by_its_bare_name():
     np.testing.assert_array_equal(v.mot_max_torque_nm, base.mot_max_torque_nm)
 
 
-@pytest.mark.parametrize("ref", ["../../../../etc/passwd", "/etc/passwd", "challenge_x_phev/../../vehicle.py"])
+@pytest.mark.parametrize("ref", ["../../../../etc/passwd", "/etc/passwd", "challenge_x_phev/../../vehicle.py",
+                                 "0" * 300])  # the last: a name too long for the file system
 def test_a_document_cannot_reach_outside_the_bundled_folder(ref):
     doc = copy.deepcopy(BUNDLED_DOC)
     doc["engine"]["fuel_map_csv"] = ref
