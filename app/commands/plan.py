@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import sys
+from collections.abc import Callable, Iterator
 from typing import Any
 
 from app.commands.strategy_flags import add_lazily, add_strategy_flags, strategy_options
@@ -85,12 +87,6 @@ def run(args: argparse.Namespace) -> int:
         compare_routes=args.compare_routes,
         full_velocity=args.full_velocity, strategy_options=strategy_options(args, exclude=("seed", "control_step_w")),
     )
-    tty = sys.stderr.isatty()
-
-    def progress(stage: str, frac: float) -> None:
-        if tty or not args.json:
-            print(f"[{frac:4.0%}] {stage}", file=sys.stderr, flush=True)
-
     from pathlib import Path
 
     vehicle = None
@@ -98,12 +94,41 @@ def run(args: argparse.Namespace) -> int:
         from simcore.vehicle import load_vehicle
 
         vehicle = load_vehicle(args.vehicle)
-    result = plan(origin, dest, opts, progress=progress, vehicle=vehicle)
+    if sys.stderr.isatty():
+        with stage_bar() as progress:
+            result = plan(origin, dest, opts, progress=progress, vehicle=vehicle)
+    else:
+        def log_stage(stage: str, frac: float) -> None:
+            if not args.json:  # a log (pipe or file) gets one line per stage
+                print(f"[{frac:4.0%}] {stage}", file=sys.stderr, flush=True)
+
+        result = plan(origin, dest, opts, progress=log_stage, vehicle=vehicle)
     if args.json:
         print(json.dumps(result))
     else:
         print(format_plan(result))
     return 0
+
+
+@contextlib.contextmanager
+def stage_bar() -> Iterator[Callable[[str, float], None]]:
+    """A rich progress bar on stderr for the plan's stages; yields the ``progress`` callback.
+
+    Transient: it disappears when the plan is done, leaving the table (or JSON) alone.
+    """
+    from rich.console import Console
+    from rich.progress import BarColumn, Progress, TaskProgressColumn, TextColumn, TimeElapsedColumn
+
+    bar = Progress(TextColumn("plan"), BarColumn(), TaskProgressColumn(),
+                   TextColumn("{task.description}"), TimeElapsedColumn(),
+                   console=Console(stderr=True), transient=True)
+    task = bar.add_task("route", total=1.0)
+
+    def progress(stage: str, frac: float) -> None:
+        bar.update(task, completed=frac, description=stage)
+
+    with bar:
+        yield progress
 
 
 def format_plan(p: dict[str, Any]) -> str:
