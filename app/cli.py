@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
 
 # Order here is the order in --help.
@@ -47,6 +48,8 @@ def configure_catalogue() -> None:
 
     settings = Settings()
     configure_process(settings.store_file, settings.regions_folder)
+    # processes a command starts (sweep's Dask workers) find the same regions folder
+    os.environ.setdefault("PHEV_REGIONS_DIR", str(settings.regions_folder))
 
 
 def main(argv: list[str] | None = None) -> int:

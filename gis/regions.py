@@ -31,6 +31,7 @@ are also kept in-process (keyed by the ``region.toml``'s path and modification t
 
 from __future__ import annotations
 
+import os
 import re
 import shutil
 import tempfile
@@ -167,6 +168,9 @@ def road_coverage(region: Region, max_snap_m: float | None = None) -> dict:
 # --------------------------------------------------------------------------------------------
 
 
+ENV_REGIONS_DIR = "PHEV_REGIONS_DIR"
+
+
 def set_user_regions_dir(path: str | Path | None) -> None:
     """Where user regions live (``None``: bundled regions only). The app calls this once
     per process from its settings."""
@@ -174,7 +178,12 @@ def set_user_regions_dir(path: str | Path | None) -> None:
 
 
 def user_regions_dir() -> Path | None:
-    return _USER_DIR[0]
+    """The folder set by :func:`set_user_regions_dir`, else ``$PHEV_REGIONS_DIR`` (so that
+    worker processes a command starts, e.g. Dask's, find the same folder), else None."""
+    if _USER_DIR[0] is not None:
+        return _USER_DIR[0]
+    env = os.environ.get(ENV_REGIONS_DIR)
+    return Path(env).expanduser() if env else None
 
 
 def list_bundled_regions() -> list[str]:

@@ -1,5 +1,5 @@
 """A user region end to end, as a user would: `regions add` from the Andorra OpenStreetMap
-extract and the raw SRTM `.hgt.zip`, route and plan through the CLI, plan through a live
+extract and the raw SRTM `.hgt.zip`, route, elevation, plan and sweep through the CLI, plan through a live
 server, restart it, plan again, remove the region (the running server then refuses it)."""
 
 from __future__ import annotations
@@ -46,6 +46,10 @@ def test_user_region_cli_api_restart_remove(tmp_path):
     r = cli(env, "plan", "--region", "myandorra", "--from", A, "--to", B, "--strategies", "ev_cs", "--json")
     assert r.returncode == 0, r.stderr
     cli_plan = json.loads(r.stdout)
+    r = cli(env, "sweep", "--route", f"myandorra:{A};{B}", "--strategy", "ev_cs", "--workers", "0", "--no-progress",
+            "--out", str(tmp_path / "sweep"))
+    assert r.returncode == 0, r.stderr
+    assert "1 of 1 runs ok" in r.stdout + r.stderr
     assert cli_plan["elevation"]["grade_source"] == "dem:N42E001.hgt.zip" and cli_plan["elevation"]["ascent_m"] > 100
 
     server = LiveServer(tmp_path / "p.sqlite", PHEV_REGIONS_DIR=str(tmp_path / "regions")).start()
