@@ -26,7 +26,8 @@ def new_vehicle_id() -> str:
 
 
 def configure(store_path: str | None) -> None:
-    """Where stored vehicles live (the plan store's SQLite file); None: no stored vehicles."""
+    """Where stored vehicles live (the plan store: an SQLite file or a PostgreSQL URL); None:
+    no stored vehicles."""
     _STORE_PATH[0] = str(store_path) if store_path is not None else None
 
 
@@ -40,11 +41,19 @@ def configure_process(store_path, regions_dir) -> None:
     set_user_regions_dir(regions_dir)
 
 
+_STORES: dict[str, Any] = {}
+
+
 def _store():
+    """The store (opened once per process and target: opening runs the migrations)."""
     from app.store import Store
 
-    path = _STORE_PATH[0]
-    return Store(path) if path is not None else None
+    target = _STORE_PATH[0]
+    if target is None:
+        return None
+    if target not in _STORES:
+        _STORES[target] = Store(target, pool_size=1)
+    return _STORES[target]
 
 
 def stored_vehicle_ids() -> list[str]:
