@@ -116,6 +116,20 @@ def test_heartbeat_and_release(store):
     assert store.get_job("b")["status"] == "queued" and store.get_job("b")["owner"] == "other"
 
 
+def _head_revision() -> str:
+    """The newest revision of app/store/migrations (there must be exactly one head)."""
+    from alembic.config import Config
+    from alembic.script import ScriptDirectory
+
+    from app.store import MIGRATIONS
+
+    cfg = Config()
+    cfg.set_main_option("script_location", str(MIGRATIONS))
+    heads = ScriptDirectory.from_config(cfg).get_heads()
+    assert len(heads) == 1, f"the migrations have several heads: {heads}"
+    return heads[0]
+
+
 def test_schema_matches_the_migrations(store):
     """The tables the code uses are exactly what the migrations build (alembic autogenerate diff)."""
     from alembic.autogenerate import compare_metadata
@@ -123,7 +137,7 @@ def test_schema_matches_the_migrations(store):
 
     from app.store.tables import metadata
 
-    assert store.revision() == "0002"
+    assert store.revision() == _head_revision()  # one line of migrations, all applied
     with store.engine.connect() as conn:
         diff = compare_metadata(MigrationContext.configure(conn), metadata)
     assert diff == []
@@ -146,7 +160,7 @@ def test_a_store_of_the_first_release_is_migrated_in_place(tmp_path):
         db.execute("INSERT INTO plans VALUES ('old', 1700000000.5, '{}', ?)", (json.dumps(PLAN),))
         db.execute("INSERT INTO jobs VALUES ('run', 'plan', 'running', 'strategy dp', 0.5, 1, 2, '{}', NULL, NULL)")
     s = Store(path)
-    assert s.revision() == "0002"
+    assert s.revision() == _head_revision()
     assert s.get_plan("old") == (1700000000.5, PLAN)
     assert s.recover_expired(1) == (0, 1)  # a job the old server left running reads interrupted
     assert s.get_job("run")["error"]["type"].endswith("job-interrupted")
