@@ -21,6 +21,7 @@ COMMAND_MODULES = [
     "plan",
     "vehicles",
     "regions",
+    "replan",
     "reproduce",
     "sweep",
     "serve",

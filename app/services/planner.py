@@ -70,6 +70,7 @@ class PlanOptions:
     compare_routes: bool
     full_velocity: bool
     allow_gaps: bool
+    eco_time_slack: float | None  # None: no eco velocity; else plan it within this time slack
     strategy_options: dict[str, Any]
 
     def __init__(self, *, region: str = "columbus", route_cost: str = "distance",
@@ -78,7 +79,8 @@ class PlanOptions:
                  soc_min: float | None = None, vehicle: str = "challenge_x_phev",
                  grid_co2_g_per_kwh: float | None = None, round_trips: int | None = None, use_grade: bool = True,
                  driver: str = "typical", compare_routes: bool = False, full_velocity: bool = False,
-                 allow_gaps: bool = False, strategy_options: dict[str, Any] | None = None, **flat_strategy_options: Any):
+                 allow_gaps: bool = False, eco_time_slack: float | None = None,
+                 strategy_options: dict[str, Any] | None = None, **flat_strategy_options: Any):
         from simcore.strategies import option_fields
 
         self.region = region
@@ -97,6 +99,7 @@ class PlanOptions:
         self.compare_routes = compare_routes
         self.full_velocity = full_velocity
         self.allow_gaps = allow_gaps  # a route leaving the DEM holds the nearest valid elevation
+        self.eco_time_slack = eco_time_slack
         given = {**(strategy_options or {}), **flat_strategy_options}
         known = option_fields()
         unknown = sorted(set(given) - set(known))
@@ -138,6 +141,9 @@ class PlanOptions:
             raise PlanOptionError(f"round_trips must be >= 1 (or omitted for a one-way trip); got {self.round_trips}")
         if self.driver not in DRIVER_PRESETS:
             raise PlanOptionError(f"driver must be one of {', '.join(DRIVER_PRESETS)}; got {self.driver!r}")
+        if self.eco_time_slack is not None and not 0 <= self.eco_time_slack <= 1:
+            raise PlanOptionError(f"eco time_slack must lie in [0, 1] (0: no later than the predicted drive); "
+                                  f"got {self.eco_time_slack}")
         try:
             # bounds live in each strategy's options model: every strategy that takes a given
             # option checks it, requested or not (a bad value is an error either way)
@@ -312,7 +318,7 @@ def plan(
     opts = options or PlanOptions()
     opts.validate(vehicle)
     report = progress or (lambda stage, frac: None)
-    n_stages = 3 + len(opts.strategies)
+    n_stages = 3 + len(opts.strategies) + (opts.eco_time_slack is not None)
     timings: dict[str, float] = {}
     t_all = time.perf_counter()
 
@@ -357,6 +363,19 @@ def plan(
                               "soc_ref": _f(res.soc_ref[idx])}
         results[name] = entry
 
+    eco = None
+    if opts.eco_time_slack is not None:
+        from app.services.eco import eco_section
+
+        report("eco velocity", (3 + len(opts.strategies)) / n_stages)
+        t = time.perf_counter()
+        eco = eco_section(
+            prof, cycle=cycle, problem=problem, vehicle=vehicle, time_slack=opts.eco_time_slack,
+            driver=opts.driver, seed=opts.seed, round_trips=opts.round_trips, strategies=opts.strategies,
+            run_strategy=lambda name, pr: get_strategy(name, **opts.strategy_kwargs(name)).solve(pr),
+            predicted=results, problem_kw=problem_kw)
+        timings["eco"] = time.perf_counter() - t
+
     comparison = None
     if opts.compare_routes:
         t = time.perf_counter()
@@ -396,6 +415,7 @@ def plan(
         "trip": {"distance_m": problem.trip_distance_m, "distance_mi": dist_mi,
                  "duration_s": float(cycle.duration_s), "round_trips": opts.round_trips},
         "strategies": results,
+        "eco": eco,
         "route_comparison": comparison,
         "timings_s": timings,
         "attribution": region.attribution,

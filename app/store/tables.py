@@ -50,3 +50,13 @@ vehicles = Table(
     Column("document_json", Text, nullable=False),
     Column("summary_json", Text, nullable=False),
 )
+
+# re-plans of a plan from the vehicle's progress (POST /v1/plans/{id}/progress), 1, 2, ...
+revisions = Table(
+    "revisions", metadata,
+    Column("plan_id", String(64), primary_key=True),
+    Column("revision", Integer, primary_key=True),
+    Column("created_at", Float, nullable=False),
+    Column("request_json", Text, nullable=False),
+    Column("revision_json", Text, nullable=False),
+)
