@@ -308,6 +308,7 @@ def plan(
         Use this region (e.g. from :func:`gis.regions.region_from_paths`) instead of looking up
         ``options.region``.
     """
+    from app.services.traces import encode_trace
     from app.services.user_vehicles import lookup_vehicle
     from gis.regions import load_region
     from simcore.cycle_stats import cycle_statistics
@@ -351,6 +352,7 @@ def plan(
                                  grid_co2_g_per_kwh=opts.grid_co2_g_per_kwh, **problem_kw)
     dist_mi = problem.trip_distance_m / M_PER_MI
     results: dict[str, Any] = {}
+    traces: dict[str, Any] = {}
     for i, name in enumerate(opts.strategies):
         report(f"strategy {name}", (3 + i) / n_stages)
         t = time.perf_counter()
@@ -362,6 +364,7 @@ def plan(
         entry["soc_trace"] = {"distance_m": _f(res.distance_m[idx], 1), "soc": _f(res.soc[idx]),
                               "soc_ref": _f(res.soc_ref[idx])}
         results[name] = entry
+        traces[name] = encode_trace(res)  # per-step series for trace.csv (not in the plan's JSON)
 
     eco = None
     if opts.eco_time_slack is not None:
@@ -420,7 +423,9 @@ def plan(
         "timings_s": timings,
         "attribution": region.attribution,
     }
-    return _clean(plan_json)
+    plan_json = _clean(plan_json)
+    plan_json["traces"] = traces
+    return plan_json
 
 
 def compare_routes(region, vehicle, points, opts: PlanOptions) -> list[dict[str, Any]]:

@@ -32,7 +32,9 @@ from typing import Any
 from sqlalchemy import (
     Connection,
     Engine,
+    Float,
     and_,
+    cast,
     create_engine,
     delete,
     event,
@@ -171,6 +173,35 @@ class Store:
         with self._tx() as db:
             row = db.execute(select(plans.c.created_at, plans.c.plan_json).where(plans.c.id == plan_id)).first()
         return None if row is None else (row.created_at, json.loads(row.plan_json))
+
+    def _json_value(self, column, *path: str):
+        """One value inside a JSON text column, in SQL: SQLite ``json_extract``, PostgreSQL
+        ``#>>`` on the text cast to ``jsonb``."""
+        if self.dialect == "postgresql":
+            from sqlalchemy.dialects.postgresql import JSONB
+
+            return cast(column, JSONB)[path].astext
+        return func.json_extract(column, "$." + ".".join(path))
+
+    def list_plans(self, limit: int, before: tuple[float, str] | None = None,
+                   region: str | None = None) -> list[dict[str, Any]]:
+        """Plans newest first (``created_at``, then ``id``, descending), at most ``limit``,
+        strictly after the ``before`` = ``(created_at, id)`` position (keyset paging), of one
+        region or all. Each item: id, created_at, the request, and the trip's distance and
+        duration (read from the stored plan by the database's JSON functions)."""
+        query = select(plans.c.id, plans.c.created_at, plans.c.request_json,
+                       cast(self._json_value(plans.c.plan_json, "trip", "distance_m"), Float).label("distance_m"),
+                       cast(self._json_value(plans.c.plan_json, "trip", "duration_s"), Float).label("duration_s"))
+        if before is not None:
+            query = query.where(or_(plans.c.created_at < before[0],
+                                    and_(plans.c.created_at == before[0], plans.c.id < before[1])))
+        if region is not None:
+            query = query.where(self._json_value(plans.c.request_json, "region") == region)
+        query = query.order_by(plans.c.created_at.desc(), plans.c.id.desc()).limit(int(limit))
+        with self._tx() as db:
+            rows = db.execute(query).all()
+        return [{"id": r.id, "created_at": r.created_at, "request": json.loads(r.request_json),
+                 "distance_m": r.distance_m, "duration_s": r.duration_s} for r in rows]
 
     def count_plans(self) -> int:
         with self._tx() as db:
@@ -315,7 +346,7 @@ class Store:
         if row is None:
             return None
         job = dict(row)
-        job.pop("request_json")
+        job["request"] = json.loads(job.pop("request_json"))
         err = job.pop("error_json")
         job["error"] = json.loads(err) if err else None
         return job
