@@ -30,6 +30,18 @@ def store(request, tmp_path):
     s.close()
 
 
+def head() -> str:
+    """The newest revision among the migration scripts (read by Alembic from the files)."""
+    from alembic.config import Config
+    from alembic.script import ScriptDirectory
+
+    from app.store import MIGRATIONS
+
+    cfg = Config()
+    cfg.set_main_option("script_location", str(MIGRATIONS))
+    return ScriptDirectory.from_config(cfg).get_current_head()
+
+
 PLAN = {"route": {"length_m": 4901.25, "geojson": {"type": "Feature", "coordinates": [[-83.04, 39.9981]]}},
         "strategies": {"dp": {"co2_g_per_mi": 174.31234567890123, "soc": [0.9, 0.312]}}, "note": "é ✓"}
 
@@ -116,20 +128,6 @@ def test_heartbeat_and_release(store):
     assert store.get_job("b")["status"] == "queued" and store.get_job("b")["owner"] == "other"
 
 
-def _head_revision() -> str:
-    """The newest revision of app/store/migrations (there must be exactly one head)."""
-    from alembic.config import Config
-    from alembic.script import ScriptDirectory
-
-    from app.store import MIGRATIONS
-
-    cfg = Config()
-    cfg.set_main_option("script_location", str(MIGRATIONS))
-    heads = ScriptDirectory.from_config(cfg).get_heads()
-    assert len(heads) == 1, f"the migrations have several heads: {heads}"
-    return heads[0]
-
-
 def test_schema_matches_the_migrations(store):
     """The tables the code uses are exactly what the migrations build (alembic autogenerate diff)."""
     from alembic.autogenerate import compare_metadata
@@ -137,7 +135,7 @@ def test_schema_matches_the_migrations(store):
 
     from app.store.tables import metadata
 
-    assert store.revision() == _head_revision()  # one line of migrations, all applied
+    assert store.revision() == head()
     with store.engine.connect() as conn:
         diff = compare_metadata(MigrationContext.configure(conn), metadata)
     assert diff == []
@@ -160,7 +158,7 @@ def test_a_store_of_the_first_release_is_migrated_in_place(tmp_path):
         db.execute("INSERT INTO plans VALUES ('old', 1700000000.5, '{}', ?)", (json.dumps(PLAN),))
         db.execute("INSERT INTO jobs VALUES ('run', 'plan', 'running', 'strategy dp', 0.5, 1, 2, '{}', NULL, NULL)")
     s = Store(path)
-    assert s.revision() == _head_revision()
+    assert s.revision() == head()
     assert s.get_plan("old") == (1700000000.5, PLAN)
     assert s.recover_expired(1) == (0, 1)  # a job the old server left running reads interrupted
     assert s.get_job("run")["error"]["type"].endswith("job-interrupted")
@@ -327,6 +325,30 @@ def test_retention_setting_deletes_old_plans_at_start(tmp_path):
     with _app(tmp_path, plan_retention_days=1) as c:
         assert c.get(f"/v1/plans/{old}").status_code == 404
         assert c.get(f"/v1/plans/{recent}").status_code == 200
+
+
+def test_replicas_starting_together_migrate_once(postgres_url):
+    """Four stores open one fresh PostgreSQL database at the same moment (the advisory lock)."""
+    errors: list[BaseException] = []
+    barrier = threading.Barrier(4)
+
+    def open_store() -> None:
+        barrier.wait()
+        try:
+            Store(postgres_url).close()
+        except BaseException as exc:  # noqa: BLE001
+            errors.append(exc)
+
+    threads = [threading.Thread(target=open_store) for _ in range(4)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join(60)
+    assert not any(t.is_alive() for t in threads), "migrations deadlocked"  # what they do without the lock
+    assert errors == []
+    s = Store(postgres_url)
+    assert s.revision() == head()
+    s.close()
 
 
 def test_list_plans_keyset_pages_and_region(store):
