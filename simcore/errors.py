@@ -64,11 +64,8 @@ class UnknownVehicleError(SimcoreError, LookupError):
     remedy = "list_vehicles"
 
 
-class VehicleFileError(SimcoreError, ValueError):
-    """A vehicle file or document that cannot be used; the message names it and the key."""
-
-    problem_type = "invalid-vehicle"
-    title = "Invalid vehicle"
+# VehicleFileError (a vehicle document that cannot be used) is defined with its problem list in
+# simcore.vehicle, on SimcoreError like these.
 
 
 class UnknownStrategyError(SimcoreError, LookupError):

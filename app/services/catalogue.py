@@ -34,9 +34,10 @@ REGION_LISTINGS: list[Callable[[], list[str]]] = []
 
 def vehicle_ids() -> list[str]:
     """Every vehicle id a request may name (bundled first)."""
+    from app.services.user_vehicles import stored_vehicle_ids
     from simcore.vehicle import list_vehicles
 
-    ids = list(list_vehicles())
+    ids = list(list_vehicles()) + [i for i in stored_vehicle_ids() if i not in list_vehicles()]
     for listing in VEHICLE_LISTINGS:
         ids += [i for i in listing() if i not in ids]
     return ids
@@ -68,6 +69,11 @@ def get_vehicle(vehicle_id: str):
                                   "at most 64 characters)")
     if vehicle_id in list_vehicles():
         return load_vehicle(vehicle_id)
+    from app.services.user_vehicles import stored_vehicle
+
+    found = stored_vehicle(vehicle_id)  # a document posted to POST /v1/vehicles
+    if found is not None:
+        return found
     for source in VEHICLE_SOURCES:
         found = source(vehicle_id)
         if found is not None:

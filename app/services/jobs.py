@@ -20,6 +20,7 @@ queued jobs when a worker is free, and applies the retention setting.
 from __future__ import annotations
 
 import asyncio
+import functools
 import logging
 import os
 import socket
@@ -88,7 +89,7 @@ def warm_up(strategies: bool = True) -> dict[str, float]:
     return t
 
 
-def init_worker(warm: bool, numba_threads: int = 1) -> None:
+def init_worker(warm: bool, numba_threads: int = 1, catalogue: tuple[str | None, str | None] = (None, None)) -> None:
     """Worker start: limit numba's threads, then warm up.
 
     The DP's backward pass opens one parallel region per time step; with more numba threads
@@ -97,6 +98,9 @@ def init_worker(warm: bool, numba_threads: int = 1) -> None:
     """
     import numba
 
+    from app.services.user_vehicles import configure_process
+
+    configure_process(*catalogue)  # stored vehicles (store path) and user regions (folder)
     numba.set_num_threads(max(1, min(numba_threads, int(numba.config.NUMBA_NUM_THREADS))))  # type: ignore[attr-defined]
     if warm:
         warm_up()
@@ -162,11 +166,12 @@ def run_plan(store_target: str, job_id: str, request: dict[str, Any], options: d
 def run_simulation(cycle, vehicle: str, strategies: list[tuple[str, dict[str, Any]]],
                    problem_kw: dict[str, Any], include_trace: bool) -> dict[str, Any]:
     """Worker: each strategy on one drive cycle."""
+    from app.services.user_vehicles import lookup_vehicle
     from simcore.problem import TripProblem
     from simcore.strategies import get_strategy
 
     try:
-        problem = TripProblem.create(cycle, vehicle, **problem_kw)
+        problem = TripProblem.create(cycle, lookup_vehicle(vehicle), **problem_kw)
         results: dict[str, Any] = {}
         timings: dict[str, float] = {}
         for name, opts in strategies:
@@ -194,8 +199,10 @@ class JobRunner:
         self.settings, self.store = settings, store
         self.kind = settings.executor
         self.instance = f"{socket.gethostname()[:32]}-{os.getpid()}-{uuid.uuid4().hex[:8]}"
+        # each worker is pointed at the store (stored vehicles) and the regions folder
+        init = functools.partial(init_worker, catalogue=(settings.store_target, str(settings.regions_folder)))
         self.executor = make_executor(settings.executor, settings.workers, warm=settings.warmup,
-                                      dask_scheduler=settings.dask_scheduler, init=init_worker)
+                                      dask_scheduler=settings.dask_scheduler, init=init)
         self._lock = threading.Lock()
         self._inflight: dict[str, int] = {}  # job id -> attempt, for the heartbeat
         self._stop = threading.Event()

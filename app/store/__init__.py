@@ -46,7 +46,7 @@ from sqlalchemy import (
 )
 from sqlalchemy.exc import SQLAlchemyError
 
-from app.store.tables import jobs, metadata, plans, revisions
+from app.store.tables import jobs, metadata, plans, revisions, vehicles
 
 __all__ = ["Store", "StoreError", "interrupted_problem", "new_id", "metadata"]
 
@@ -235,6 +235,38 @@ class Store:
             db.execute(delete(jobs).where(jobs.c.updated_at < created_before, jobs.c.status.notin_(UNFINISHED)))
         return int(n)
 
+    # ---- vehicles (user vehicle documents, POST /v1/vehicles) --------------------------
+    def save_vehicle(self, vehicle_id: str, document: dict[str, Any], summary: dict[str, Any]) -> float:
+        now = time.time()
+        with self._tx() as db:
+            db.execute(vehicles.insert().values(id=vehicle_id, created_at=now, name=str(document.get("name", ""))[:200],
+                                                document_json=json.dumps(document), summary_json=json.dumps(summary)))
+        return now
+
+    def get_vehicle(self, vehicle_id: str) -> tuple[float, dict[str, Any]] | None:
+        """(created_at, document) of a stored vehicle, or None."""
+        with self._tx() as db:
+            row = db.execute(select(vehicles.c.created_at, vehicles.c.document_json)
+                             .where(vehicles.c.id == vehicle_id)).first()
+        return None if row is None else (row.created_at, json.loads(row.document_json))
+
+    def list_vehicles(self) -> list[dict[str, Any]]:
+        """Summaries of the stored vehicles, oldest first."""
+        with self._tx() as db:
+            rows = db.execute(select(vehicles.c.summary_json).order_by(vehicles.c.created_at, vehicles.c.id)).all()
+        return [json.loads(r.summary_json) for r in rows]
+
+    def vehicle_ids(self) -> list[str]:
+        with self._tx() as db:
+            return [r.id for r in db.execute(select(vehicles.c.id).order_by(vehicles.c.created_at, vehicles.c.id))]
+
+    def count_vehicles(self) -> int:
+        with self._tx() as db:
+            return int(db.execute(select(func.count()).select_from(vehicles)).scalar_one())
+
+    def delete_vehicle(self, vehicle_id: str) -> bool:
+        with self._tx() as db:
+            return db.execute(delete(vehicles).where(vehicles.c.id == vehicle_id)).rowcount > 0
     # ---- revisions (re-plans from the vehicle's progress) --------------------------------
     def add_revision(self, plan_id: str, request: dict[str, Any], revision: dict[str, Any]) -> tuple[int, float]:
         """Store the next revision of a plan; returns its number (1, 2, ...) and time. Two
