@@ -26,13 +26,18 @@ from typing import Any
 
 import numpy as np
 
+from simcore.errors import SimcoreError
+
 VEHICLES_PACKAGE = "simcore.data.vehicles"
 #: Largest map file read from disk [bytes].
 MAX_MAP_FILE_BYTES = 5_000_000
 
 
-class MapError(ValueError):
+class MapError(SimcoreError, ValueError):
     """A map that cannot be found, read or used; the message says why (the caller adds the key)."""
+
+    problem_type = "invalid-vehicle"
+    title = "Invalid vehicle"
 
 
 @lru_cache(maxsize=1)

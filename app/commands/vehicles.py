@@ -16,6 +16,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from app.errors import UserError
+
 MAP_KEYS = {("engine", "fuel_map_csv"), ("engine", "max_torque_csv"), ("motor", "input_power_map_csv"),
             ("motor", "max_torque_csv"), ("battery", "ocv_csv")}
 
@@ -223,9 +225,9 @@ def build_variant(source: str, sets: list[str], dest: Path, new_id: str | None =
 def run_new(args: argparse.Namespace) -> int:
     dest = Path(args.file)
     if dest.exists() and not args.force:
-        raise ValueError(f"{dest} exists; pass --force to overwrite it")
+        raise UserError(f"{dest} exists; pass --force to overwrite it")
     if dest.suffix != ".toml":
-        raise ValueError(f"FILE must end in .toml, got {dest.name!r}")
+        raise UserError(f"FILE must end in .toml, got {dest.name!r}")
     text = build_variant(args.source, args.sets, dest, args.new_id, args.new_name, args.coastdown)
     dest.parent.mkdir(parents=True, exist_ok=True)
     dest.write_text(text, encoding="utf-8")
