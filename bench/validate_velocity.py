@@ -84,7 +84,7 @@ def joined_profile(region, points, cost):
     from simcore.vehicle import load_vehicle
 
     prof = join_profiles(region, route_legs(region, points, cost, load_vehicle(), None), use_grade=True)
-    return {k: prof[k] for k in PREDICTOR_INPUTS}
+    return {k: getattr(prof, k) for k in PREDICTOR_INPUTS}
 
 
 def main() -> int:

@@ -17,8 +17,11 @@ are also kept in-process, so :func:`load_region` is cheap after the first call.
 from __future__ import annotations
 
 import tomllib
+from collections.abc import Callable, Hashable
 from dataclasses import dataclass, field
 from pathlib import Path
+
+import numpy as np
 
 from gis.cache import load_or_build_graph
 from gis.dem import Dem
@@ -66,6 +69,31 @@ class Region:
     def __repr__(self) -> str:
         return (f"Region({self.name!r}, nodes={self.graph.n_nodes}, edges={self.graph.n_edges}, "
                 f"dem={self.dem_path.name if self.dem_path else None})")
+
+    def edge_cost(self, key: Hashable, compute: Callable[[], np.ndarray]) -> np.ndarray:
+        """A caller's cost per directed edge, computed once per region and ``key``.
+
+        For :func:`gis.routing.route`'s ``edge_cost`` (e.g. the planner's eco-routing CO2
+        per edge, keyed by vehicle and grid): ``compute()`` runs on the first call for a key
+        and must return a finite, non-negative array of shape ``(graph.n_edges,)``; later
+        calls return the same (read-only) array.
+
+        Raises
+        ------
+        ValueError
+            The computed array has the wrong shape or a negative or non-finite entry.
+        """
+        slot = ("edge_cost", key)
+        if slot not in self._cache:
+            cost = np.array(compute(), dtype=float)
+            if cost.shape != (self.graph.n_edges,):
+                raise ValueError(f"edge cost {key!r}: shape {cost.shape}, need ({self.graph.n_edges},) "
+                                 f"(one per directed edge of region {self.name!r})")
+            if not np.all(np.isfinite(cost)) or np.any(cost < 0):
+                raise ValueError(f"edge cost {key!r}: every entry must be finite and >= 0")
+            cost.flags.writeable = False
+            self._cache[slot] = cost
+        return self._cache[slot]
 
     def contains(self, lat_deg: float, lon_deg: float) -> bool:
         lo0, la0, lo1, la1 = self.bounds_deg

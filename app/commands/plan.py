@@ -86,7 +86,7 @@ def run(args: argparse.Namespace) -> int:
         if tty or not args.json:
             print(f"[{frac:4.0%}] {stage}", file=sys.stderr, flush=True)
 
-    result = plan(origin, dest, opts, progress=progress)
+    result = plan(origin, dest, opts, progress=progress).to_dict()
     if args.json:
         print(json.dumps(result))
     else:

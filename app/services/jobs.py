@@ -122,7 +122,7 @@ def run_plan(store_path: str, job_id: str, request: dict[str, Any], options: dic
     try:
         origin = (request["origin"]["lat_deg"], request["origin"]["lon_deg"])
         dest = (request["destination"]["lat_deg"], request["destination"]["lon_deg"])
-        p = plan(origin, dest, PlanOptions(**options), progress=progress)
+        p = plan(origin, dest, PlanOptions(**options), progress=progress).to_dict()
         store.finish_job(job_id, request, p)
         return {"ok": True, "plan": p}
     except BaseException as exc:  # noqa: BLE001 -- reported, never raised across the pool

@@ -21,11 +21,18 @@ import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+if TYPE_CHECKING:
+    from gis.profile import RoadProfile
+    from simcore.cycles import DriveCycle
+    from simcore.problem import StrategyResult, TripProblem
+
 DEFAULT_STRATEGIES = ("ev_cs", "aecms", "aecms_preview", "dp")
+# distance-indexed arrays of a RoadProfile, joined leg by leg (distance_m first)
+PROFILE_ARRAYS = ("distance_m", "elevation_m", "grade", "speed_limit_mps", "curvature_1_m", "elevation_flags")
 ROUTE_COSTS = ("distance", "time", "co2")
 TRAFFIC_FACTOR_FOR_ECO = 0.95  # the typical driver's traffic factor (simcore.velocity)
 SIGNAL_STOP_PROBABILITY_FOR_ECO = 0.5
@@ -170,16 +177,14 @@ def eco_edge_cost_g(region, vehicle, grid_co2_g_per_kwh: float | None = None) ->
     from gis.profile import edge_mean_grade
     from simcore.eco import edge_co2_g
 
-    key = ("eco_cost", vehicle.id, grid_co2_g_per_kwh)
-    if key in region._cache:
-        return region._cache[key]
-    g = region.graph
-    flags = g.node_flags[g.edge_v]
-    p_stop = np.where(flags & NODE_STOP, 1.0, np.where(flags & NODE_SIGNAL, SIGNAL_STOP_PROBABILITY_FOR_ECO, 0.0))
-    cost = edge_co2_g(vehicle, g.edge_length_m, g.edge_speed_limit_mps * TRAFFIC_FACTOR_FOR_ECO,
-                      edge_mean_grade(region), p_stop, grid_co2_g_per_kwh)
-    region._cache[key] = cost
-    return cost
+    def compute() -> np.ndarray:
+        g = region.graph
+        flags = g.node_flags[g.edge_v]
+        p_stop = np.where(flags & NODE_STOP, 1.0, np.where(flags & NODE_SIGNAL, SIGNAL_STOP_PROBABILITY_FOR_ECO, 0.0))
+        return edge_co2_g(vehicle, g.edge_length_m, g.edge_speed_limit_mps * TRAFFIC_FACTOR_FOR_ECO,
+                          edge_mean_grade(region), p_stop, grid_co2_g_per_kwh)
+
+    return region.edge_cost(("eco_co2_g", vehicle.id, grid_co2_g_per_kwh), compute)
 
 
 def route_legs(region, points, cost: str, vehicle, grid):
@@ -196,38 +201,41 @@ def route_legs(region, points, cost: str, vehicle, grid):
     return legs
 
 
-def join_profiles(region, legs, use_grade: bool):
-    """Road profiles of consecutive legs as one distance-indexed profile (a dict of arrays)."""
-    from gis.profile import road_profile
+def join_profiles(region, legs, use_grade: bool) -> RoadProfile:
+    """Road profiles of consecutive legs as one distance-indexed :class:`gis.profile.RoadProfile`.
+
+    Each later leg's first sample (the previous leg's end point) is dropped and its distances
+    offset by the length so far; stops, ascent and descent are summed.
+    """
+    from gis.profile import RoadProfile, road_profile
 
     parts = [road_profile(region, leg, use_grade=use_grade) for leg in legs]
     if len(parts) == 1:
-        p = parts[0]
-        return {k: getattr(p, k) for k in ("distance_m", "elevation_m", "grade", "speed_limit_mps", "curvature_1_m",
-                                           "stop_distance_m", "stop_kind", "turn_angle_deg", "grade_source",
-                                           "ascent_m", "descent_m")}
-    out: dict[str, Any] = {k: [] for k in ("distance_m", "elevation_m", "grade", "speed_limit_mps", "curvature_1_m")}
-    stops_d: list[float] = []
+        return parts[0]
+    arrays: dict[str, list[np.ndarray]] = {k: [] for k in PROFILE_ARRAYS}
+    stops_d: list[np.ndarray] = []
     stops_k: list[str] = []
-    stops_a: list[float] = []
+    stops_a: list[np.ndarray] = []
     offset = 0.0
     for i, p in enumerate(parts):
         skip = 1 if i else 0
-        out["distance_m"].append(p.distance_m[skip:] + offset)
-        for k in ("elevation_m", "grade", "speed_limit_mps", "curvature_1_m"):
-            out[k].append(getattr(p, k)[skip:])
-        stops_d.extend((p.stop_distance_m + offset).tolist())
+        arrays["distance_m"].append(p.distance_m[skip:] + offset)
+        for k in PROFILE_ARRAYS[1:]:
+            arrays[k].append(getattr(p, k)[skip:])
+        stops_d.append(p.stop_distance_m + offset)
         stops_k.extend(p.stop_kind)
-        stops_a.extend(p.turn_angle_deg.tolist())
+        stops_a.append(p.turn_angle_deg)
         offset += float(p.distance_m[-1])
-    res: dict[str, Any] = {k: np.concatenate(v) for k, v in out.items()}
-    res.update(stop_distance_m=np.array(stops_d), stop_kind=tuple(stops_k), turn_angle_deg=np.array(stops_a),
-               grade_source=parts[0].grade_source, ascent_m=sum(p.ascent_m for p in parts),
-               descent_m=sum(p.descent_m for p in parts))
-    return res
+    joined = {k: np.concatenate(v) for k, v in arrays.items()}
+    return RoadProfile(
+        **joined, stop_distance_m=np.concatenate(stops_d), stop_kind=tuple(stops_k),
+        turn_angle_deg=np.concatenate(stops_a), grade_source=parts[0].grade_source,
+        length_m=float(sum(p.length_m for p in parts)), ascent_m=float(sum(p.ascent_m for p in parts)),
+        descent_m=float(sum(p.descent_m for p in parts)), attribution=parts[0].attribution,
+    )
 
 
-def _route_json(legs, region) -> dict[str, Any]:
+def _route_json(legs, region_name: str, attribution: str) -> dict[str, Any]:
     lon = np.concatenate([leg.lon_deg if i == 0 else leg.lon_deg[1:] for i, leg in enumerate(legs)])
     lat = np.concatenate([leg.lat_deg if i == 0 else leg.lat_deg[1:] for i, leg in enumerate(legs)])
     itinerary: list[dict[str, Any]] = []
@@ -244,20 +252,21 @@ def _route_json(legs, region) -> dict[str, Any]:
         "type": "Feature",
         "bbox": [float(lon.min()), float(lat.min()), float(lon.max()), float(lat.max())],
         "geometry": {"type": "LineString", "coordinates": coords},
-        "properties": {"region": region.name, "cost": legs[0].cost, "length_m": length, "time_s": time_s,
-                       "itinerary": itinerary, "attribution": region.attribution},
+        "properties": {"region": region_name, "cost": legs[0].cost, "length_m": length, "time_s": time_s,
+                       "itinerary": itinerary, "attribution": attribution},
     }
     return {"geojson": feature, "length_m": length, "free_flow_time_s": time_s, "itinerary": itinerary,
-            "attribution": region.attribution, "cost": legs[0].cost}
+            "attribution": attribution, "cost": legs[0].cost}
 
 
-def cycle_from_profile(prof: dict[str, Any], opts: PlanOptions, name: str):
+def cycle_from_profile(prof: RoadProfile, opts: PlanOptions, name: str) -> DriveCycle:
+    """The predicted 1 Hz velocity on a road profile, made N round trips if asked."""
     from simcore.velocity import predict_velocity
 
     cycle = predict_velocity(
-        prof["distance_m"], prof["speed_limit_mps"], stop_distance_m=prof["stop_distance_m"],
-        stop_kind=prof["stop_kind"], curvature_1_m=prof["curvature_1_m"], grade=prof["grade"],
-        turn_angle_deg=prof["turn_angle_deg"], driver=opts.driver, seed=opts.seed, name=name,
+        prof.distance_m, prof.speed_limit_mps, stop_distance_m=prof.stop_distance_m,
+        stop_kind=prof.stop_kind, curvature_1_m=prof.curvature_1_m, grade=prof.grade,
+        turn_angle_deg=prof.turn_angle_deg, driver=opts.driver, seed=opts.seed, name=name,
     )
     if opts.round_trips:
         cycle = cycle.round_trip().repeat(opts.round_trips)
@@ -265,13 +274,111 @@ def cycle_from_profile(prof: dict[str, Any], opts: PlanOptions, name: str):
     return cycle
 
 
+@dataclass(frozen=True)
+class Plan:
+    """A computed trip plan, typed along the flow until :meth:`to_dict` serialises it.
+
+    Attributes
+    ----------
+    origin, destination : (lat_deg, lon_deg)
+    options : PlanOptions
+    region, attribution : str
+        The region's name and the attribution that travels with every result.
+    legs : list of gis.routing.Route
+        One route per leg (origin -> via ... -> destination).
+    profile : gis.profile.RoadProfile
+        The joined road profile of the legs.
+    cycle : simcore.cycles.DriveCycle
+        The predicted velocity (round trips included).
+    cycle_statistics : dict
+        :func:`simcore.cycle_stats.cycle_statistics` of the cycle.
+    problem : simcore.problem.TripProblem
+        The trip problem every strategy solved.
+    results : dict of str -> simcore.problem.StrategyResult
+        Each requested strategy's result, in request order.
+    route_comparison : list of dict, optional
+        The distance, time and co2 routes side by side (``compare_routes``).
+    timings_s : dict of str -> float
+        Per stage [s].
+    """
+
+    origin: tuple[float, float]
+    destination: tuple[float, float]
+    options: PlanOptions
+    region: str
+    attribution: str
+    legs: list[Any]
+    profile: RoadProfile
+    cycle: DriveCycle
+    cycle_statistics: dict[str, Any]
+    problem: TripProblem
+    results: dict[str, StrategyResult]
+    route_comparison: list[dict[str, Any]] | None
+    timings_s: dict[str, float]
+
+    @property
+    def trip_distance_m(self) -> float:
+        return self.problem.trip_distance_m
+
+    def strategy_json(self, name: str) -> dict[str, Any]:
+        """One strategy's summary with its down-sampled SOC trace (JSON edge units)."""
+        res = self.results[name]
+        idx = _downsample(res.soc.shape[0], 600)
+        entry = res.summary()
+        entry["soc_trace"] = {"distance_m": _f(res.distance_m[idx], 1), "soc": _f(res.soc[idx]),
+                              "soc_ref": _f(res.soc_ref[idx])}
+        return entry
+
+    def to_dict(self) -> dict[str, Any]:
+        """The JSON-ready plan (the HTTP and ``--json`` shape; NaN/inf become null)."""
+        from simcore.units import M_PER_MI
+
+        cycle, prof, opts = self.cycle, self.profile, self.options
+        vidx = np.arange(cycle.time_s.shape[0]) if opts.full_velocity else _downsample(cycle.time_s.shape[0], 1500)
+        pidx = _downsample(prof.distance_m.shape[0], 1500)
+        stats = self.cycle_statistics
+        plan_json: dict[str, Any] = {
+            "origin": {"lat_deg": self.origin[0], "lon_deg": self.origin[1]},
+            "destination": {"lat_deg": self.destination[0], "lon_deg": self.destination[1]},
+            "region": self.region,
+            "options": opts.as_dict(),
+            "route": _route_json(self.legs, self.region, self.attribution),
+            "elevation": {
+                "grade_source": prof.grade_source,
+                "ascent_m": float(prof.ascent_m),
+                "descent_m": float(prof.descent_m),
+                "distance_m": _f(prof.distance_m[pidx], 1),
+                "elevation_m": _f(prof.elevation_m[pidx], 2),
+                "grade": _f(prof.grade[pidx], 5),
+                "speed_limit_mps": _f(prof.speed_limit_mps[pidx], 2),
+            },
+            "velocity": {
+                "name": cycle.name,
+                "duration_s": float(cycle.duration_s),
+                "distance_m": float(cycle.total_distance_m),
+                "downsampled": bool(vidx.shape[0] < cycle.time_s.shape[0]),
+                "time_s": _f(cycle.time_s[vidx], 1),
+                "speed_mps": _f(cycle.speed_mps[vidx], 3),
+                "statistics": {k: (float(v) if isinstance(v, (int, float, np.floating, np.integer)) else v)
+                               for k, v in stats.items()},
+            },
+            "trip": {"distance_m": self.trip_distance_m, "distance_mi": self.trip_distance_m / M_PER_MI,
+                     "duration_s": float(cycle.duration_s), "round_trips": opts.round_trips},
+            "strategies": {name: self.strategy_json(name) for name in self.results},
+            "route_comparison": self.route_comparison,
+            "timings_s": dict(self.timings_s),
+            "attribution": self.attribution,
+        }
+        return _clean(plan_json)
+
+
 def plan(
     origin: tuple[float, float],
     destination: tuple[float, float],
     options: PlanOptions | None = None,
     progress: Progress | None = None,
-) -> dict[str, Any]:
-    """Compute a trip plan (a JSON-ready dict; see module docstring for the stages).
+) -> Plan:
+    """Compute a trip plan (see module docstring for the stages); ``.to_dict()`` for JSON.
 
     Parameters
     ----------
@@ -284,7 +391,6 @@ def plan(
     from simcore.cycle_stats import cycle_statistics
     from simcore.problem import TripProblem
     from simcore.strategies import get_strategy
-    from simcore.units import M_PER_MI
     from simcore.vehicle import load_vehicle
 
     opts = options or PlanOptions()
@@ -300,7 +406,6 @@ def plan(
     vehicle = load_vehicle(opts.vehicle)
     points = [tuple(origin), *[tuple(p) for p in opts.via], tuple(destination)]
     legs = route_legs(region, points, opts.route_cost, vehicle, opts.grid_co2_g_per_kwh)
-    route_json = _route_json(legs, region)
     timings["route"] = time.perf_counter() - t
 
     report("profile", 1 / n_stages)
@@ -319,19 +424,13 @@ def plan(
         problem_kw["control_step_w"] = opts.control_step_w
     problem = TripProblem.create(cycle, vehicle, soc_init=opts.soc_init, soc_min=opts.soc_min,
                                  grid_co2_g_per_kwh=opts.grid_co2_g_per_kwh, **problem_kw)
-    dist_mi = problem.trip_distance_m / M_PER_MI
-    results: dict[str, Any] = {}
+    results: dict[str, StrategyResult] = {}
     for i, name in enumerate(opts.strategies):
         report(f"strategy {name}", (3 + i) / n_stages)
         t = time.perf_counter()
         strat = get_strategy(name, **opts.strategy_kwargs(name))
-        res = strat.solve(problem)
+        results[name] = strat.solve(problem)
         timings[f"strategy:{name}"] = time.perf_counter() - t
-        idx = _downsample(res.soc.shape[0], 600)
-        entry = res.summary()
-        entry["soc_trace"] = {"distance_m": _f(res.distance_m[idx], 1), "soc": _f(res.soc[idx]),
-                              "soc_ref": _f(res.soc_ref[idx])}
-        results[name] = entry
 
     comparison = None
     if opts.compare_routes:
@@ -340,42 +439,10 @@ def plan(
         timings["compare_routes"] = time.perf_counter() - t
     report("done", 1.0)
     timings["total"] = time.perf_counter() - t_all
-
-    vidx = np.arange(cycle.time_s.shape[0]) if opts.full_velocity else _downsample(cycle.time_s.shape[0], 1500)
-    pidx = _downsample(prof["distance_m"].shape[0], 1500)
-    plan_json: dict[str, Any] = {
-        "origin": {"lat_deg": origin[0], "lon_deg": origin[1]},
-        "destination": {"lat_deg": destination[0], "lon_deg": destination[1]},
-        "region": region.name,
-        "options": opts.as_dict(),
-        "route": route_json,
-        "elevation": {
-            "grade_source": prof["grade_source"],
-            "ascent_m": float(prof["ascent_m"]),
-            "descent_m": float(prof["descent_m"]),
-            "distance_m": _f(prof["distance_m"][pidx], 1),
-            "elevation_m": _f(prof["elevation_m"][pidx], 2),
-            "grade": _f(prof["grade"][pidx], 5),
-            "speed_limit_mps": _f(prof["speed_limit_mps"][pidx], 2),
-        },
-        "velocity": {
-            "name": cycle.name,
-            "duration_s": float(cycle.duration_s),
-            "distance_m": float(cycle.total_distance_m),
-            "downsampled": bool(vidx.shape[0] < cycle.time_s.shape[0]),
-            "time_s": _f(cycle.time_s[vidx], 1),
-            "speed_mps": _f(cycle.speed_mps[vidx], 3),
-            "statistics": {k: (float(v) if isinstance(v, (int, float, np.floating, np.integer)) else v)
-                           for k, v in stats.items()},
-        },
-        "trip": {"distance_m": problem.trip_distance_m, "distance_mi": dist_mi,
-                 "duration_s": float(cycle.duration_s), "round_trips": opts.round_trips},
-        "strategies": results,
-        "route_comparison": comparison,
-        "timings_s": timings,
-        "attribution": region.attribution,
-    }
-    return _clean(plan_json)
+    return Plan(origin=(float(origin[0]), float(origin[1])), destination=(float(destination[0]), float(destination[1])),
+                options=opts, region=region.name, attribution=region.attribution, legs=legs, profile=prof,
+                cycle=cycle, cycle_statistics=stats, problem=problem, results=results,
+                route_comparison=comparison, timings_s=timings)
 
 
 def compare_routes(region, vehicle, points, opts: PlanOptions) -> list[dict[str, Any]]:

@@ -27,14 +27,65 @@ def every_strategy() -> list[str]:
 
 
 @pytest.fixture(scope="module")
-def columbus_plan():
+def columbus_typed():
     return plan(KINNEAR_RD, NORTH_BROADWAY, PlanOptions(strategies=every_strategy(), round_trips=2, **_dp_opts()))
+
+
+@pytest.fixture(scope="module")
+def columbus_plan(columbus_typed):
+    return columbus_typed.to_dict()
 
 
 @pytest.fixture(scope="module")
 def portland_plan():
     return plan(PORTLAND_FROM, PORTLAND_TO, PlanOptions(region="portland", strategies=every_strategy(),
-                                                         round_trips=2, **_dp_opts()))
+                                                         round_trips=2, **_dp_opts())).to_dict()
+
+
+def test_plan_is_typed_until_serialised(columbus_typed, columbus_plan):
+    import json
+
+    from gis.profile import RoadProfile
+    from simcore.cycles import DriveCycle
+    from simcore.problem import StrategyResult
+
+    p = columbus_typed
+    assert isinstance(p.profile, RoadProfile) and isinstance(p.cycle, DriveCycle)
+    assert all(isinstance(r, StrategyResult) for r in p.results.values())
+    assert list(p.results) == every_strategy()
+    # the JSON edge is the typed plan's data, not a second computation
+    assert columbus_plan["strategies"]["ev_cs"]["co2_g"] == pytest.approx(p.results["ev_cs"].co2.co2_g)
+    assert columbus_plan["trip"]["distance_m"] == pytest.approx(float(p.cycle.distance_m[-1]), rel=1e-9)
+    json.dumps(columbus_plan, allow_nan=False)
+
+
+def test_joined_profile_of_two_legs_is_a_road_profile_of_both():
+    from gis.profile import RoadProfile
+    from gis.regions import load_region
+
+    region = load_region("columbus")
+    mid = (40.0114, -83.0364)
+    legs = route_legs(region, [KINNEAR_RD, mid, NORTH_BROADWAY], "distance", load_vehicle(), None)
+    joined = join_profiles(region, legs, use_grade=True)
+    one = [join_profiles(region, [leg], use_grade=True) for leg in legs]
+    assert isinstance(joined, RoadProfile)
+    assert joined.length_m == pytest.approx(legs[0].length_m + legs[1].length_m, rel=1e-9)
+    # the second leg's first sample is the first leg's last: dropped once
+    assert joined.distance_m.size == one[0].distance_m.size + one[1].distance_m.size - 1
+    assert np.all(np.diff(joined.distance_m) > 0)
+    assert len(joined.stop_kind) == len(one[0].stop_kind) + len(one[1].stop_kind)
+
+
+def test_eco_edge_cost_is_attached_through_the_public_region_api():
+    from app.services.planner import eco_edge_cost_g
+    from gis.regions import load_region
+
+    region = load_region("columbus")
+    a = eco_edge_cost_g(region, load_vehicle(), None)
+    assert a is eco_edge_cost_g(region, load_vehicle(), None)  # computed once per region/vehicle/grid
+    assert a.shape == (region.graph.n_edges,) and not a.flags.writeable
+    with pytest.raises(ValueError, match="shape"):
+        region.edge_cost("bad", lambda: np.zeros(3))
 
 
 def _dp_opts() -> dict:
@@ -102,8 +153,8 @@ def test_round_trips_have_zero_net_elevation(portland_profile):
 def test_grade_off_gives_grade_zero(portland_profile):
     region, legs = portland_profile
     prof = join_profiles(region, legs, use_grade=False)
-    assert prof["grade_source"] == "none"
-    assert np.all(prof["grade"] == 0)
+    assert prof.grade_source == "none"
+    assert np.all(prof.grade == 0)
     cyc = cycle_from_profile(prof, PlanOptions(region="portland"), "flat")
     assert np.all(cyc.grade == 0)
 
@@ -113,14 +164,14 @@ def test_predicted_velocity_respects_limits(portland_profile):
     prof = join_profiles(region, legs, use_grade=True)
     cyc = cycle_from_profile(prof, PlanOptions(region="portland"), "v")
     assert cyc.speed_mps[0] == 0 and cyc.speed_mps[-1] == 0
-    assert cyc.total_distance_m == pytest.approx(prof["distance_m"][-1], rel=0.005)
-    limit_at = np.interp(cyc.distance_m, prof["distance_m"], prof["speed_limit_mps"])
+    assert cyc.total_distance_m == pytest.approx(prof.distance_m[-1], rel=0.005)
+    limit_at = np.interp(cyc.distance_m, prof.distance_m, prof.speed_limit_mps)
     # the limit of a sample is the lower of its segment's ends: allow the 10 m grid's edge
     assert np.all(cyc.speed_mps <= np.maximum(limit_at, np.roll(limit_at, 1)) + 1e-6)
 
 
 def test_eco_route_is_not_worse_in_predicted_co2():
-    p = plan(KINNEAR_RD, NORTH_BROADWAY, PlanOptions(strategies=["ev_cs"], compare_routes=True, soc_init=0.3))
+    p = plan(KINNEAR_RD, NORTH_BROADWAY, PlanOptions(strategies=["ev_cs"], compare_routes=True, soc_init=0.3)).to_dict()
     rows = {r["route_cost"]: r for r in p["route_comparison"]}
     assert set(rows) == {"distance", "time", "co2"}
     # the co2 route minimises a cruise approximation, not the simulated CO2: allow 5 %
