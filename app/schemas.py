@@ -43,13 +43,15 @@ def _strategy_option_fields() -> dict[str, Any]:
 
     out: dict[str, Any] = {}
     for name, f in option_fields().items():
-        bounds = {b: getattr(m, b) for m in f.field.metadata for b in ("ge", "gt", "le", "lt") if hasattr(m, b)}
+        bounds = {b: getattr(m, b) for m in f.field.metadata for b in ("ge", "gt", "le", "lt", "max_length")
+                  if hasattr(m, b)}
         text = f.help()
         if name == "soc_points":
             text += ". soc_points x steps must stay within the DP memory budget"
         elif name == "seed":
             text += "; plans: also the velocity model's signal rule"
-        out[name] = (f.type | None, Field(None, description=text, **bounds))
+        annotation: Any = f.field.annotation
+        out[name] = (annotation | None, Field(None, description=text, **bounds))
     return out
 
 
@@ -72,7 +74,12 @@ class StrategyOptions(_StrategyOptionFields):
         return getattr(self, name, None)
     soc_min: float | None = Field(None, ge=0, le=1, description="lowest SOC [-] (default the vehicle's 0.25)")
     vehicle: str = Field("challenge_x_phev", max_length=100, description="vehicle id (GET /v1/vehicles)")
-    grid_co2_g_per_kwh: float | None = Field(None, ge=0, le=5000, description="grid CO2 intensity at the wall [g/kWh] (default 567)")
+    grid_co2_g_per_kwh: float | None = Field(None, ge=0, le=5000, description="grid CO2 intensity [g/kWh] (default 567, thesis 3.3)")
+    co2_basis: Literal["battery", "wall"] = Field(
+        "battery", description="what the grid CO2 prices: the battery energy spent (battery, the thesis's "
+        "definition, section 3.3) or the wall energy through the charger (wall, with charger_efficiency)")
+    charger_efficiency: float | None = Field(None, gt=0, le=1, description="charger efficiency of the wall basis [-] "
+                                             "(default the vehicle's: 0.86, FASTSim's default)")
 
     @field_validator("strategies", check_fields=False)
     @classmethod

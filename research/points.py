@@ -47,6 +47,8 @@ POINT_DEFAULTS: dict[str, Any] = {
     "soc_init": None,
     "soc_min": None,
     "grid_co2_g_per_kwh": None,  # grid intensity the run (and the DP's objective) uses
+    "co2_basis": "battery",  # what the grid term prices (simcore.co2): battery energy (thesis) or wall
+    "charger_efficiency": None,  # of the wall basis (None: the vehicle's)
     "fail": False,  # testing aid: raise inside the run (a failing grid point)
 }
 
@@ -152,12 +154,13 @@ class PointRunner:
 
         key = (params["cycle"], bool(params["use_grade"]), bool(params["round_trip"]), params["repeat"],
                params["target_distance_mi"], params["vehicle"], params["pack_kwh"], params["soc_init"],
-               params["soc_min"], params["grid_co2_g_per_kwh"])
+               params["soc_min"], params["grid_co2_g_per_kwh"], params["co2_basis"], params["charger_efficiency"])
         if key in self._problems:
             self._problems.move_to_end(key)
             return self._problems[key]
         prob = TripProblem.create(self.cycle(params), self.vehicle(params), soc_init=params["soc_init"],
-                                  soc_min=params["soc_min"], grid_co2_g_per_kwh=params["grid_co2_g_per_kwh"])
+                                  soc_min=params["soc_min"], grid_co2_g_per_kwh=params["grid_co2_g_per_kwh"],
+                                  co2_basis=params["co2_basis"], charger_efficiency=params["charger_efficiency"])
         self._problems[key] = prob
         while len(self._problems) > self.max_problems:
             self._problems.popitem(last=False)

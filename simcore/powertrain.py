@@ -31,6 +31,7 @@ import numpy as np
 from numba import njit
 
 from simcore.components import layout as L
+from simcore.components.engine import engine_fuel_rate_g_s
 from simcore.components.gearbox import MAX_GEARS as GEARBOX_MAX_GEARS
 from simcore.components.gearbox import choose_gear, gear_operating_points, max_wheel_torque_nm
 from simcore.components.maps import _bracket
@@ -249,6 +250,30 @@ def braking_flows(pt, v: float, p_wheel: float, regen_scale: float, out: np.ndar
 
 
 @njit(cache=True)
+def standstill_charge_flows(pt, charge_w: float, out: np.ndarray) -> None:
+    """Power flows of a standstill step with the engine idling, declutched, driving the BAS.
+
+    The belted starter-alternator generates ``charge_w`` [W] electrical (capped at its
+    rating) into the bus, so the battery gives :math:`P_{aux} - P_{charge}`; the engine turns
+    at idle speed with the torque :math:`P_{charge} / (\\eta_{BAS}\\,\\omega_{idle})` and its map
+    gives the fuel rate. This is how a charge-sustaining hybrid holds its SOC floor while
+    stopped (the accessories would otherwise drain the battery with the engine off).
+    No gear is engaged (``gear`` = -1) and the wheels take no power.
+    """
+    w = pt[L.ENG_IDLE_RAD_S]
+    p_elec = min(charge_w, pt[L.BAS_MAX_POWER_W])
+    p_mech = p_elec / pt[L.BAS_EFF]
+    for f in range(out.shape[0]):
+        out[f] = 0.0
+    out[0] = engine_fuel_rate_g_s(pt, w, p_mech / w)
+    out[1] = pt[L.AUX_W] - p_elec
+    out[2] = p_mech
+    out[5] = -p_elec
+    out[8] = p_mech - p_elec
+    out[10] = -1
+
+
+@njit(cache=True)
 def step_setup(pt, v: float, p: float, ctx: np.ndarray):
     """Fill the step context of a traction step and cap the demand at what the powertrain
     can give: returns ``(p_capped, shortfall_w, rear_lo, rear_hi, front_max)`` [W]."""
@@ -340,6 +365,12 @@ def _build_table(pt, v_mps, p_demand_w, control_step_w, max_cand):
             rear[k, 0] = tmp[9]
             count[k] = 1
             kind[k] = 0 if v <= 0.0 else 1
+            if v <= 0.0:  # second standstill candidate: the engine idles and the BAS covers the accessories
+                standstill_charge_flows(pt, pt[L.AUX_W], tmp)
+                fuel[k, 1] = tmp[0]
+                batt[k, 1] = tmp[1]
+                rear[k, 1] = pt[L.AUX_W]  # the control of a standstill step: BAS charge power [W]
+                count[k] = 2
             continue
         kind[k] = 2
         p, short, rear_lo, rear_hi, front_max = step_setup(pt, v, p, ctx)
@@ -402,8 +433,12 @@ class CandidateTable:
     ``battery_power_w[k, j]`` [W] at the terminals (incl. accessories, >0 discharging) and
     ``rear_power_w[k, j]`` [W], the control (rear-axle wheel power). Traction steps list the
     all-electric candidate first (if feasible), then rear powers on the ``control_step_w``
-    grid, descending (more engine power, more charging). Standstill and braking steps have
-    one candidate (full regeneration; the simulation scales it down if the battery is full).
+    grid, descending (more engine power, more charging). Braking steps have one candidate
+    (full regeneration; the simulation scales it down if the battery is full). Standstill
+    steps have two: engine off (the accessories drain the battery) and the engine idling with
+    the BAS covering the accessories (:func:`standstill_charge_flows`; its control
+    ``rear_power_w[k, 1]`` is the BAS charge power, which :func:`simcore.problem.replay`
+    reads on standstill steps).
     ``shortfall_w[k]`` is the wheel power the powertrain cannot give at step ``k`` and
     ``wheel_power_w[k]`` the demand it meets (the trace's, less the shortfall).
     Unused columns hold zeros.

@@ -21,7 +21,14 @@ from typing import Any
 import numpy as np
 from numba import njit
 
-from simcore.co2 import Co2Totals, trip_co2
+from simcore.co2 import (
+    DEFAULT_CO2_BASIS,
+    Co2BasisError,
+    Co2Totals,
+    check_basis,
+    priced_fraction,
+    trip_co2,
+)
 from simcore.components import layout as L
 from simcore.components.battery import battery_current_a, ocv_v, soc_after
 from simcore.cycles import DriveCycle
@@ -33,6 +40,7 @@ from simcore.powertrain import (
     braking_flows,
     build_candidates,
     powertrain_of,
+    standstill_charge_flows,
     traction_flows,
     trip_steps,
 )
@@ -88,6 +96,9 @@ def _replay(pt, speed, p_wheel, kind, rear_w, dt, soc0, soc_max):
         s = soc[k]
         if kind[k] == 2:
             traction_flows(pt, speed[k], p_wheel[k], rear_w[k], tmp)
+            p_b = tmp[1]
+        elif kind[k] == 0 and rear_w[k] > 0.0:  # engine idling, BAS charging (the control)
+            standstill_charge_flows(pt, rear_w[k], tmp)
             p_b = tmp[1]
         else:
             v = speed[k] if kind[k] == 1 else 0.0
@@ -162,6 +173,14 @@ def soc_window(
     return sinit, smin, smax
 
 
+@njit(cache=True)
+def _all_electric_end_soc(pt, batt, kind, dt, soc0, soc_max):
+    soc = soc0
+    for k in range(kind.shape[0]):
+        soc = step_soc(pt, kind[k], batt[k, 0], soc, dt[k], soc_max)
+    return soc
+
+
 @dataclass(frozen=True)
 class StepDemand:
     """Per step: kind (0 standstill, 1 braking, 2 traction), the wheel power the powertrain
@@ -184,9 +203,14 @@ class TripProblem:
     soc_init, soc_min, soc_max : float [-]
         Initial SOC and the window (defaults: the vehicle's 0.95 and 0.25, thesis 4.2.2).
     grid_co2_g_per_kwh : float [g/kWh]
-        Grid intensity at the wall (default: the vehicle file's 567 g/kWh, thesis 3.3).
+        Grid intensity (default: the vehicle file's 567 g/kWh, thesis 3.3).
     control_step_w : float [W]
         Resolution of the rear-axle power candidates shared by ECMS-type strategies.
+    co2_basis : {"battery", "wall"}
+        What the grid term prices (:mod:`simcore.co2`): the battery energy spent (default, the
+        thesis's) or the wall energy through the charger.
+    charger_efficiency : float [-]
+        Charger efficiency of the wall basis (default the vehicle file's).
     """
 
     cycle: DriveCycle
@@ -196,6 +220,8 @@ class TripProblem:
     soc_max: float
     grid_co2_g_per_kwh: float
     control_step_w: float = 1000.0
+    co2_basis: str = DEFAULT_CO2_BASIS
+    charger_efficiency: float = 0.86
     _tables: dict[float, CandidateTable] = field(default_factory=dict, repr=False)
 
     @classmethod
@@ -209,6 +235,8 @@ class TripProblem:
         soc_max: float | None = None,
         grid_co2_g_per_kwh: float | None = None,
         control_step_w: float = 1000.0,
+        co2_basis: str | None = None,
+        charger_efficiency: float | None = None,
     ) -> TripProblem:
         veh = vehicle if isinstance(vehicle, Vehicle) else load_vehicle(vehicle or "challenge_x_phev")
         sinit, smin, smax = soc_window(veh, soc_init=soc_init, soc_min=soc_min, soc_max=soc_max)
@@ -219,8 +247,15 @@ class TripProblem:
             raise InvalidOptionError(f"control_step_w must be > 0 W, got {control_step_w}")
         if cycle.n_steps < 1:
             raise InvalidOptionError("the cycle needs at least two samples")
+        basis = DEFAULT_CO2_BASIS if co2_basis is None else str(co2_basis)
+        eta = veh.charger_eff if charger_efficiency is None else float(charger_efficiency)
+        try:
+            check_basis(basis, eta)
+        except Co2BasisError as exc:
+            raise InvalidOptionError(str(exc)) from None
         return cls(cycle=cycle, vehicle=veh, soc_init=sinit, soc_min=smin, soc_max=smax,
-                   grid_co2_g_per_kwh=grid, control_step_w=float(control_step_w))
+                   grid_co2_g_per_kwh=grid, control_step_w=float(control_step_w), co2_basis=basis,
+                   charger_efficiency=eta)
 
     @cached_property
     def powertrain(self) -> np.ndarray:
@@ -241,12 +276,37 @@ class TripProblem:
     def trip_distance_m(self) -> float:
         return self.steps.trip_distance_m
 
+    @cached_property
+    def all_electric_end_soc(self) -> float:
+        """SOC at the end of the trip driven as electrically as the powertrain allows [-].
+
+        Each traction step takes its first candidate (all-electric when the motor meets the
+        demand, else the motor at its limit), braking and standstill steps regenerate or
+        drain as they must; the SOC window is ignored. Below ``soc_min`` means the trip is
+        longer than the all-electric range; above, the floor cannot be reached.
+        """
+        tab = self.table()
+        return float(_all_electric_end_soc(self.powertrain, tab.battery_power_w, tab.kind, self.steps.dt_s,
+                                           self.soc_init, self.soc_max))
+
+    @property
+    def within_all_electric_range(self) -> bool:
+        """The trip can be driven with the SOC staying above ``soc_min`` all-electric [-]."""
+        return self.all_electric_end_soc > self.soc_min
+
+    @property
+    def soc_ref_end(self) -> float:
+        """End SOC of the reference [-]: ``soc_min`` (eq. 4.6), or the all-electric end SOC
+        when the trip is within the all-electric range (the floor cannot be reached, and a
+        reference falling to it would pretend otherwise)."""
+        return max(self.soc_min, min(self.all_electric_end_soc, self.soc_init))
+
     def soc_ref(self, distance_m: np.ndarray) -> np.ndarray:
-        """Linear reference SOC in distance, thesis eq. 4.6 [-]."""
+        """Linear reference SOC in distance, thesis eq. 4.6 [-], ending at :attr:`soc_ref_end`."""
         d = self.trip_distance_m
         dist = np.asarray(distance_m, dtype=float)
         frac = np.clip(dist / d, 0.0, 1.0) if d > 0 else np.zeros_like(dist)
-        return self.soc_init - frac * (self.soc_init - self.soc_min)
+        return self.soc_init - frac * (self.soc_init - self.soc_ref_end)
 
     @property
     def fuel_co2_g_per_g(self) -> float:
@@ -254,7 +314,14 @@ class TripProblem:
 
     @property
     def grid_co2_g_per_j(self) -> float:
+        """Grid intensity [g per J of grid energy]."""
         return self.grid_co2_g_per_kwh / 3.6e6
+
+    @property
+    def battery_co2_g_per_j(self) -> float:
+        """CO2 priced per joule the cells spend [g/J]: the grid intensity on the battery basis,
+        over the charger efficiency on the wall basis (:func:`simcore.co2.priced_fraction`)."""
+        return self.grid_co2_g_per_j * priced_fraction(self.co2_basis, self.charger_efficiency)
 
 
 @dataclass(frozen=True)
@@ -292,6 +359,18 @@ class StrategyResult:
         return float(self.soc[-1])
 
     @property
+    def soc_floor_violation_steps(self) -> int:
+        """Samples with the SOC below the window's floor ``soc_min`` (1e-9 tolerance) [-]."""
+        floor = float(self.options.get("soc_min", -np.inf))
+        return int(np.count_nonzero(self.soc < floor - 1e-9))
+
+    @property
+    def engine_starts(self) -> int:
+        """Times the engine goes from off to on (fuel flowing), counting the first step [-]."""
+        on = self.steps["fuel_rate_g_s"] > 0.0
+        return int(np.count_nonzero(on[1:] & ~on[:-1]) + (1 if on.size and on[0] else 0))
+
+    @property
     def soc_ref_mse(self) -> float:
         """Mean squared error of SOC against the eq. 4.6 reference, over the samples [-]."""
         return float(np.mean((self.soc - self.soc_ref) ** 2))
@@ -312,6 +391,8 @@ class StrategyResult:
                 "soc_ref_mse": self.soc_ref_mse,
                 "shortfall_steps": self.shortfall_steps,
                 "shortfall_energy_j": self.shortfall_energy_j,
+                "soc_floor_violation_steps": self.soc_floor_violation_steps,
+                "engine_starts": self.engine_starts,
                 "compute_time_s": self.compute_time_s,
             }
         )
@@ -352,8 +433,9 @@ def replay(
 ) -> StrategyResult:
     """Run chosen controls through the model and assemble the :class:`StrategyResult`.
 
-    ``rear_power_w[k]`` is the chosen rear-axle wheel power of each traction step (ignored on
-    standstill and braking steps). The battery power of traction steps is recomputed from
+    ``rear_power_w[k]`` is the chosen rear-axle wheel power of each traction step, the BAS
+    charge power [W] of each standstill step (0: engine off; > 0: the engine idles and the BAS
+    charges, :func:`simcore.powertrain.standstill_charge_flows`), ignored on braking steps. The battery power of traction steps is recomputed from
     the physics, so the result does not depend on how a strategy stored its table. The
     steps' kind, met demand and shortfall come from ``demand`` (a strategy that evaluated
     candidates itself) or from ``table`` (default: the problem's table).
@@ -382,10 +464,12 @@ def replay(
     co2 = trip_co2(
         problem.vehicle, fuel_g=fuel_g, soc_initial=problem.soc_init, soc_final=float(soc[-1]),
         distance_m=steps.trip_distance_m, grid_co2_g_per_kwh=problem.grid_co2_g_per_kwh,
+        co2_basis=problem.co2_basis, charger_efficiency=problem.charger_efficiency,
     )
     short = demand.shortfall_w
     opts = {"soc_init": problem.soc_init, "soc_min": problem.soc_min, "soc_max": problem.soc_max,
-            "grid_co2_g_per_kwh": problem.grid_co2_g_per_kwh, "vehicle": problem.vehicle.id}
+            "grid_co2_g_per_kwh": problem.grid_co2_g_per_kwh, "co2_basis": problem.co2_basis,
+            "charger_efficiency": problem.charger_efficiency, "vehicle": problem.vehicle.id}
     opts.update(options or {})
     return StrategyResult(
         strategy=strategy,

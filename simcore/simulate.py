@@ -33,6 +33,8 @@ def simulate(
     soc_max: float | None = None,
     grid_co2_g_per_kwh: float | None = None,
     control_step_w: float = 1000.0,
+    co2_basis: str | None = None,
+    charger_efficiency: float | None = None,
     **strategy_options: Any,
 ) -> StrategyResult:
     """Simulate one strategy on one cycle.
@@ -45,6 +47,10 @@ def simulate(
         A registered name (:func:`simcore.strategies.list_strategies`).
     soc_init, soc_min, soc_max : float [-], optional
     grid_co2_g_per_kwh : float [g/kWh], optional
+    co2_basis : {"battery", "wall"}, optional
+        What the grid term prices (:mod:`simcore.co2`; default ``"battery"``, the thesis's).
+    charger_efficiency : float [-], optional
+        Of the wall basis (default the vehicle's).
     control_step_w : float [W]
         Control resolution of the candidate table.
     **strategy_options
@@ -56,6 +62,7 @@ def simulate(
     strat = get_strategy(strategy, **strategy_options)
     problem = TripProblem.create(
         cycle, vehicle, soc_init=soc_init, soc_min=soc_min, soc_max=soc_max,
-        grid_co2_g_per_kwh=grid_co2_g_per_kwh, control_step_w=control_step_w,
+        grid_co2_g_per_kwh=grid_co2_g_per_kwh, control_step_w=control_step_w, co2_basis=co2_basis,
+        charger_efficiency=charger_efficiency,
     )
     return strat.solve(problem, started=t0)

@@ -7,7 +7,12 @@ import json
 import sys
 from typing import Any
 
-from app.commands.strategy_flags import add_lazily, add_strategy_flags, strategy_options
+from app.commands.strategy_flags import (
+    add_co2_basis_flags,
+    add_lazily,
+    add_strategy_flags,
+    strategy_options,
+)
 
 
 def latlon(text: str) -> tuple[float, float]:
@@ -50,6 +55,7 @@ def register(subparsers: Any) -> None:
     p.add_argument("--soc-min", type=float, default=None, help="lowest SOC [-] (default the vehicle's)")
     p.add_argument("--vehicle", default="challenge_x_phev")
     p.add_argument("--grid-co2-g-per-kwh", type=float, default=None)
+    add_co2_basis_flags(p)
     p.add_argument("--compare-routes", action="store_true",
                    help="also show the CO2 of the distance, time and co2 routes side by side")
     p.add_argument("--full-velocity", action="store_true", help="include the full 1 Hz velocity in --json")
@@ -76,7 +82,8 @@ def run(args: argparse.Namespace) -> int:
         region=region, route_cost=args.cost, via=via,
         strategies=[s.strip() for s in args.strategies.split(",") if s.strip()],
         seed=args.seed, control_step_w=args.control_step_w, soc_init=args.soc_init, soc_min=args.soc_min,
-        vehicle=args.vehicle, grid_co2_g_per_kwh=args.grid_co2_g_per_kwh, round_trips=round_trips,
+        vehicle=args.vehicle, grid_co2_g_per_kwh=args.grid_co2_g_per_kwh, co2_basis=args.co2_basis,
+        charger_efficiency=args.charger_efficiency, round_trips=round_trips,
         use_grade=not args.no_grade, driver=args.driver, compare_routes=args.compare_routes,
         full_velocity=args.full_velocity, strategy_options=strategy_options(args, exclude=("seed", "control_step_w")),
     )
@@ -109,12 +116,22 @@ def format_plan(p: dict[str, Any]) -> str:
         f"velocity    average moving speed {v['statistics']['average_moving_speed_mps'] / MPS_PER_MPH:.1f} mph, "
         f"{v['statistics']['stops']:.0f} stops, idle {100 * v['statistics']['idle_share']:.0f} %",
         "",
-        f"{'strategy':<15}{'CO2 g/mi':>10}{'CO2 kg':>9}{'fuel gal':>10}{'grid kWh':>10}{'SOC end':>9}{'SOC MSE':>10}{'time s':>8}",
+        f"{'strategy':<15}{'CO2 g/mi':>10}{'CO2 kg':>9}{'fuel gal':>10}{'grid kWh':>10}{'SOC end':>9}{'SOC MSE':>10}"
+        f"{'starts':>8}{'time s':>8}",
     ]
     for name, s in p["strategies"].items():
         lines.append(f"{name:<15}{s['co2_g_per_mi']:>10.1f}{s['co2_g'] / 1000:>9.2f}{s['fuel_gal']:>10.3f}"
                      f"{s['grid_energy_kwh']:>10.2f}{s['soc_final']:>9.3f}{s['soc_ref_mse']:>10.2e}"
-                     f"{p['timings_s']['strategy:' + name]:>8.2f}")
+                     f"{s.get('engine_starts', 0):>8d}{p['timings_s']['strategy:' + name]:>8.2f}")
+        if s.get("soc_floor_violation_steps"):
+            lines.append(f"  {name}: SOC below the floor at {s['soc_floor_violation_steps']} samples")
+    if p.get("co2"):
+        lines.append(p["co2"]["caption"])
+    if p.get("charge_depletion"):
+        cd = p["charge_depletion"]
+        lines.append(cd["note"])
+        if cd.get("equivalence_factor") is not None:
+            lines.append(f"equivalence factor of the DP plan (its co-state): s = {cd['equivalence_factor']:.3f}")
     if p.get("route_comparison"):
         lines += ["", f"{'route by':<10}{'length km':>10}{'time min':>10}{'CO2 g/mi':>10}  (strategy {p['route_comparison'][0]['strategy']})"]
         for row in p["route_comparison"]:

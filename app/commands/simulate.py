@@ -8,7 +8,12 @@ import json
 import sys
 from typing import Any
 
-from app.commands.strategy_flags import add_lazily, add_strategy_flags, strategy_options
+from app.commands.strategy_flags import (
+    add_co2_basis_flags,
+    add_lazily,
+    add_strategy_flags,
+    strategy_options,
+)
 
 
 def register(subparsers: Any) -> None:
@@ -33,6 +38,7 @@ def register(subparsers: Any) -> None:
                    help="grid CO2 intensity at the wall (default 567 g/kWh, thesis 3.3)")
     p.add_argument("--control-step-w", type=float, default=None,
                    help="control resolution of the power split [W] (default 1000; DP: its own default)")
+    add_co2_basis_flags(p)
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--trace", metavar="OUT.csv", help="write the per-step series to a CSV file")
     add_lazily(p, lambda q: add_strategy_flags(q, exclude=("control_step_w",)))
@@ -59,7 +65,8 @@ def run(args: argparse.Namespace) -> int:
     strategy = get_strategy(args.strategy, **given)
     problem = TripProblem.create(
         cycle, args.vehicle, soc_init=args.soc_init, soc_min=args.soc_min,
-        grid_co2_g_per_kwh=args.grid_co2_g_per_kwh, **problem_kw,
+        grid_co2_g_per_kwh=args.grid_co2_g_per_kwh, co2_basis=args.co2_basis,
+        charger_efficiency=args.charger_efficiency, **problem_kw,
     )
     result = strategy.solve(problem)
     summary = result.summary()
@@ -84,6 +91,7 @@ def write_trace(path: str, columns: dict[str, Any]) -> None:
 
 
 def format_summary(s: dict[str, Any]) -> str:
+    from simcore.co2 import basis_caption
     from simcore.units import M_PER_MI
 
     rows = [
@@ -92,9 +100,12 @@ def format_summary(s: dict[str, Any]) -> str:
         ("distance", f"{s['distance_m'] / 1000:.3f} km ({s['distance_m'] / M_PER_MI:.2f} mi)"),
         ("duration", f"{s['duration_s']:.0f} s"),
         ("fuel", f"{s['fuel_g']:.1f} g ({s['fuel_gal']:.3f} gal B20)"),
-        ("grid energy", f"{s['grid_energy_kwh']:.3f} kWh at the wall"),
+        ("battery energy", f"{s['battery_energy_kwh']:.3f} kWh spent by the cells"
+         + (f", {s['grid_energy_kwh']:.3f} kWh at the wall" if s["co2_basis"] == "wall" else "")),
         ("CO2", f"{s['co2_g']:.0f} g = {s['fuel_co2_g']:.0f} fuel + {s['grid_co2_g']:.0f} grid"),
         ("CO2 per distance", f"{s['co2_g_per_mi']:.1f} g/mi ({s['co2_g_per_km']:.1f} g/km)"),
+        ("CO2 basis", basis_caption(s["co2_basis"], s["charger_efficiency"], s["grid_co2_g_per_kwh"])
+         .removeprefix("CO2 basis: ")),
         ("SOC", f"{s['soc_initial']:.3f} -> {s['soc_final']:.3f} (MSE vs linear ref {s['soc_ref_mse']:.2e})"),
         ("trace followed", "yes" if s["shortfall_steps"] == 0 else
          f"no: {s['shortfall_steps']} steps short, {s['shortfall_energy_j'] / 1000:.1f} kJ missing"),

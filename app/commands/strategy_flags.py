@@ -57,6 +57,7 @@ def flag_name(option: str) -> str:
 def add_strategy_flags(parser: argparse.ArgumentParser, exclude: Iterable[str] = ()) -> None:
     """One flag per strategy option (default None: not given), except ``exclude``."""
     from simcore.strategies import option_fields
+    from simcore.strategies.base import choices
 
     skip = set(exclude)
     group = parser.add_argument_group("strategy options (each passed to the strategies that take it)")
@@ -65,6 +66,9 @@ def add_strategy_flags(parser: argparse.ArgumentParser, exclude: Iterable[str] =
             continue
         if f.type is bool:
             group.add_argument(flag_name(name), dest=name, default=None, action=argparse.BooleanOptionalAction,
+                               help=f.help())
+        elif choices(f.field.annotation):
+            group.add_argument(flag_name(name), dest=name, default=None, choices=choices(f.field.annotation),
                                help=f.help())
         else:
             group.add_argument(flag_name(name), dest=name, default=None, type=f.type,
@@ -90,3 +94,12 @@ def parse_scalar(text: str, typ: type) -> Any:
             return False
         raise ValueError(text)
     return typ(text.strip())
+
+
+def add_co2_basis_flags(parser: argparse.ArgumentParser) -> None:
+    """``--co2-basis`` and ``--charger-efficiency`` (:mod:`simcore.co2`)."""
+    parser.add_argument("--co2-basis", choices=("battery", "wall"), default="battery",
+                        help="what the grid CO2 prices: the battery energy spent (battery, default: the "
+                             "thesis's definition, section 3.3) or the wall energy through the charger (wall)")
+    parser.add_argument("--charger-efficiency", type=float, default=None,
+                        help="charger efficiency of the wall basis (default the vehicle's: 0.86, FASTSim)")

@@ -45,6 +45,8 @@ AXIS_FLAGS: dict[str, tuple[str, Any]] = {
     "repeat": ("repeat", int),
     "target_distance_mi": ("target_distance_mi", float),
     "grid_co2_g_per_kwh": ("grid_co2_g_per_kwh", float),
+    "co2_basis": ("co2_basis", str),
+    "charger_efficiency": ("charger_efficiency", float),
     "vehicle": ("vehicle", str),
 }
 

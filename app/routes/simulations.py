@@ -124,7 +124,8 @@ async def create_simulation(
     check_dp(req.strategies, req.strategy_option("soc_points"), int(cycle.time_s.size), s)
     opts = req.model_dump()
     per_strategy = [(name, select_options(name, opts)) for name in req.strategies]
-    problem_kw = {k: opts[k] for k in ("soc_init", "soc_min", "grid_co2_g_per_kwh", "control_step_w")
+    problem_kw = {k: opts[k] for k in ("soc_init", "soc_min", "grid_co2_g_per_kwh", "control_step_w", "co2_basis",
+                                       "charger_efficiency")
                   if opts.get(k) is not None}
     fut = svc.runner.submit(run_simulation, cycle, req.vehicle, per_strategy, problem_kw, req.include_trace)
     res = await svc.runner.wait(fut, s.request_timeout_s)

@@ -71,6 +71,8 @@ class PlanOptions:
     soc_min: float | None
     vehicle: str
     grid_co2_g_per_kwh: float | None
+    co2_basis: str
+    charger_efficiency: float | None
     round_trips: int | None
     use_grade: bool
     driver: str
@@ -82,7 +84,8 @@ class PlanOptions:
                  via: list[tuple[float, float]] | None = None, strategies: list[str] | None = None,
                  seed: int | None = None, control_step_w: float | None = None, soc_init: float | None = None,
                  soc_min: float | None = None, vehicle: str = "challenge_x_phev",
-                 grid_co2_g_per_kwh: float | None = None, round_trips: int | None = None, use_grade: bool = True,
+                 grid_co2_g_per_kwh: float | None = None, co2_basis: str = "battery",
+                 charger_efficiency: float | None = None, round_trips: int | None = None, use_grade: bool = True,
                  driver: str = "typical", compare_routes: bool = False, full_velocity: bool = False,
                  strategy_options: dict[str, Any] | None = None, **flat_strategy_options: Any):
         from simcore.strategies import option_fields
@@ -97,6 +100,8 @@ class PlanOptions:
         self.soc_min = soc_min
         self.vehicle = vehicle
         self.grid_co2_g_per_kwh = grid_co2_g_per_kwh
+        self.co2_basis = co2_basis
+        self.charger_efficiency = charger_efficiency
         self.round_trips = round_trips
         self.use_grade = use_grade
         self.driver = driver
@@ -126,6 +131,7 @@ class PlanOptions:
         return out
 
     def validate(self) -> None:
+        from simcore.co2 import Co2BasisError, check_basis
         from simcore.problem import InvalidOptionError, soc_window
         from simcore.strategies import get_strategy, list_strategies
         from simcore.vehicle import load_vehicle
@@ -151,7 +157,8 @@ class PlanOptions:
                 if s in self.strategies or set(kwargs) & set(self.strategy_options):
                     get_strategy(s, **kwargs)
             soc_window(load_vehicle(self.vehicle), soc_init=self.soc_init, soc_min=self.soc_min)
-        except InvalidOptionError as exc:
+            check_basis(self.co2_basis, 1.0 if self.charger_efficiency is None else self.charger_efficiency)
+        except (InvalidOptionError, Co2BasisError) as exc:
             raise PlanOptionError(str(exc)) from None
 
 
@@ -166,7 +173,8 @@ def _f(x: np.ndarray, digits: int = 6) -> list[float]:
     return [round(float(v), digits) for v in np.asarray(x)]
 
 
-def eco_edge_cost_g(region, vehicle, grid_co2_g_per_kwh: float | None = None) -> np.ndarray:
+def eco_edge_cost_g(region, vehicle, grid_co2_g_per_kwh: float | None = None, co2_basis: str = "battery",
+                    charger_efficiency: float | None = None) -> np.ndarray:
     """Per directed edge predicted CO2 [g] for ``route_cost="co2"`` (cached per region/vehicle).
 
     Speed = speed limit x the typical driver's traffic factor; grade = the edge's end-to-end
@@ -182,16 +190,17 @@ def eco_edge_cost_g(region, vehicle, grid_co2_g_per_kwh: float | None = None) ->
         flags = g.node_flags[g.edge_v]
         p_stop = np.where(flags & NODE_STOP, 1.0, np.where(flags & NODE_SIGNAL, SIGNAL_STOP_PROBABILITY_FOR_ECO, 0.0))
         return edge_co2_g(vehicle, g.edge_length_m, g.edge_speed_limit_mps * TRAFFIC_FACTOR_FOR_ECO,
-                          edge_mean_grade(region), p_stop, grid_co2_g_per_kwh)
+                          edge_mean_grade(region), p_stop, grid_co2_g_per_kwh, co2_basis, charger_efficiency)
 
-    return region.edge_cost(("eco_co2_g", vehicle.id, grid_co2_g_per_kwh), compute)
+    return region.edge_cost(("eco_co2_g", vehicle.id, grid_co2_g_per_kwh, co2_basis, charger_efficiency), compute)
 
 
-def route_legs(region, points, cost: str, vehicle, grid):
+def route_legs(region, points, cost: str, vehicle, grid, co2_basis: str = "battery",
+               charger_efficiency: float | None = None):
     """Route through consecutive points; returns the list of leg routes."""
     from gis.routing import route
 
-    edge_cost = eco_edge_cost_g(region, vehicle, grid) if cost == "co2" else None
+    edge_cost = eco_edge_cost_g(region, vehicle, grid, co2_basis, charger_efficiency) if cost == "co2" else None
     legs = []
     for a, b in zip(points[:-1], points[1:], strict=True):
         if edge_cost is not None:
@@ -300,6 +309,9 @@ class Plan:
         The distance, time and co2 routes side by side (``compare_routes``).
     timings_s : dict of str -> float
         Per stage [s].
+    dp_free_end : dict, optional
+        When ``dp`` ran with a terminal constraint: the free-end DP's ``soc_final`` and
+        ``co2_g_per_mi`` (same grid), so the plan can say whether the two optima differ.
     """
 
     origin: tuple[float, float]
@@ -315,6 +327,7 @@ class Plan:
     results: dict[str, StrategyResult]
     route_comparison: list[dict[str, Any]] | None
     timings_s: dict[str, float]
+    dp_free_end: dict[str, Any] | None = None
 
     @property
     def trip_distance_m(self) -> float:
@@ -327,7 +340,61 @@ class Plan:
         entry = res.summary()
         entry["soc_trace"] = {"distance_m": _f(res.distance_m[idx], 1), "soc": _f(res.soc[idx]),
                               "soc_ref": _f(res.soc_ref[idx])}
+        entry["co2_caption"] = res.co2.caption
         return entry
+
+    def co2_basis_json(self) -> dict[str, Any]:
+        """What every CO2 of this plan means: the basis, its charger efficiency, the grid
+        intensity and the caption a report prints beside the CO2."""
+        from simcore.co2 import basis_caption
+
+        pb = self.problem
+        eta = pb.charger_efficiency if pb.co2_basis == "wall" else None
+        return {"basis": pb.co2_basis, "charger_efficiency": eta, "grid_co2_g_per_kwh": pb.grid_co2_g_per_kwh,
+                "caption": basis_caption(pb.co2_basis, pb.charger_efficiency, pb.grid_co2_g_per_kwh)}
+
+    def charge_depletion_json(self) -> dict[str, Any]:
+        """What the charge-depletion plan means on this trip (JSON edge units).
+
+        ``within_all_electric_range``: the trip can be driven all-electric with the SOC above
+        ``soc_min`` (the floor cannot be reached; the reference SOC ends at the all-electric
+        end, not at ``soc_min``). ``engine_co2_g_per_wheel_kwh`` vs
+        ``battery_co2_g_per_wheel_kwh`` (:func:`simcore.co2.engine_vs_grid`): when the battery's
+        is higher, the free-end CO2 optimum would keep charge; the plan's DP (``terminal``
+        floor by default) depletes regardless, and ``note`` says so with the numbers.
+        ``equivalence_factor``: the DP's co-state as an ECMS factor (None without dp).
+        """
+        from simcore.co2 import engine_vs_grid
+
+        pb = self.problem
+        cmp = engine_vs_grid(pb.vehicle, pb.battery_co2_g_per_j * 3.6e6)
+        dearer = cmp["battery_co2_g_per_wheel_kwh"] > cmp["engine_co2_g_per_wheel_kwh"]
+        dp = self.results.get("dp")
+        basis = pb.co2_basis
+        numbers = (f"on the {basis} basis a wheel kWh costs {cmp['battery_co2_g_per_wheel_kwh']:.0f} g CO2 from the "
+                   f"battery and {cmp['engine_co2_g_per_wheel_kwh']:.0f} g from the engine at its best point")
+        free = self.dp_free_end
+        if pb.within_all_electric_range:
+            note = (f"This trip is within the all-electric range: driven all-electric it ends at SOC "
+                    f"{pb.all_electric_end_soc:.3f}, above the floor {pb.soc_min:.2f}; the reference SOC ends there too.")
+        elif dp is not None and free is not None:
+            if abs(free["soc_final"] - dp.soc_final) > 0.01:
+                note = (f"The free-end CO2 optimum differs: it ends at SOC {free['soc_final']:.3f} "
+                        f"({free['co2_g_per_mi']:.1f} g/mi) where the charge-depletion plan ends at {dp.soc_final:.3f} "
+                        f"({dp.co2.co2_g_per_mi:.1f} g/mi); {numbers}.")
+            else:
+                note = (f"Depleting to the floor is also the free-end CO2 optimum (free end: SOC {free['soc_final']:.3f}, "
+                        f"{free['co2_g_per_mi']:.1f} g/mi); {numbers}.")
+        else:
+            note = numbers[0].upper() + numbers[1:] + "."
+        return {"within_all_electric_range": pb.within_all_electric_range,
+                "all_electric_end_soc": pb.all_electric_end_soc, "soc_ref_end": pb.soc_ref_end,
+                "soc_ref_meaningful": not pb.within_all_electric_range,
+                **cmp, "battery_dearer_than_engine": dearer, "co2_basis": basis,
+                "dp_terminal": None if dp is None else dp.options.get("terminal"),
+                "dp_terminal_reached": None if dp is None else dp.extras.get("terminal_reached"),
+                "equivalence_factor": None if dp is None else dp.extras.get("equivalence_factor"),
+                "free_end": free, "note": note}
 
     def to_dict(self) -> dict[str, Any]:
         """The JSON-ready plan (the HTTP and ``--json`` shape; NaN/inf become null)."""
@@ -364,6 +431,8 @@ class Plan:
             },
             "trip": {"distance_m": self.trip_distance_m, "distance_mi": self.trip_distance_m / M_PER_MI,
                      "duration_s": float(cycle.duration_s), "round_trips": opts.round_trips},
+            "co2": self.co2_basis_json(),
+            "charge_depletion": self.charge_depletion_json(),
             "strategies": {name: self.strategy_json(name) for name in self.results},
             "route_comparison": self.route_comparison,
             "timings_s": dict(self.timings_s),
@@ -405,7 +474,8 @@ def plan(
     region = load_region(opts.region)
     vehicle = load_vehicle(opts.vehicle)
     points = [tuple(origin), *[tuple(p) for p in opts.via], tuple(destination)]
-    legs = route_legs(region, points, opts.route_cost, vehicle, opts.grid_co2_g_per_kwh)
+    legs = route_legs(region, points, opts.route_cost, vehicle, opts.grid_co2_g_per_kwh, opts.co2_basis,
+                      opts.charger_efficiency)
     timings["route"] = time.perf_counter() - t
 
     report("profile", 1 / n_stages)
@@ -423,7 +493,8 @@ def plan(
     if opts.control_step_w is not None:
         problem_kw["control_step_w"] = opts.control_step_w
     problem = TripProblem.create(cycle, vehicle, soc_init=opts.soc_init, soc_min=opts.soc_min,
-                                 grid_co2_g_per_kwh=opts.grid_co2_g_per_kwh, **problem_kw)
+                                 grid_co2_g_per_kwh=opts.grid_co2_g_per_kwh, co2_basis=opts.co2_basis,
+                                 charger_efficiency=opts.charger_efficiency, **problem_kw)
     results: dict[str, StrategyResult] = {}
     for i, name in enumerate(opts.strategies):
         report(f"strategy {name}", (3 + i) / n_stages)
@@ -431,6 +502,15 @@ def plan(
         strat = get_strategy(name, **opts.strategy_kwargs(name))
         results[name] = strat.solve(problem)
         timings[f"strategy:{name}"] = time.perf_counter() - t
+
+    free_end = None
+    if "dp" in results and results["dp"].options.get("terminal") != "free":
+        report("strategy dp (free end, for comparison)", (2 + len(opts.strategies)) / n_stages)
+        t = time.perf_counter()
+        kw = {**opts.strategy_kwargs("dp"), "terminal": "free"}
+        free = get_strategy("dp", **kw).solve(problem)
+        free_end = {"soc_final": free.soc_final, "co2_g_per_mi": free.co2.co2_g_per_mi, "co2_g": free.co2.co2_g}
+        timings["strategy:dp free end"] = time.perf_counter() - t
 
     comparison = None
     if opts.compare_routes:
@@ -442,7 +522,7 @@ def plan(
     return Plan(origin=(float(origin[0]), float(origin[1])), destination=(float(destination[0]), float(destination[1])),
                 options=opts, region=region.name, attribution=region.attribution, legs=legs, profile=prof,
                 cycle=cycle, cycle_statistics=stats, problem=problem, results=results,
-                route_comparison=comparison, timings_s=timings)
+                route_comparison=comparison, timings_s=timings, dp_free_end=free_end)
 
 
 def compare_routes(region, vehicle, points, opts: PlanOptions) -> list[dict[str, Any]]:
@@ -456,15 +536,18 @@ def compare_routes(region, vehicle, points, opts: PlanOptions) -> list[dict[str,
         name = "aecms"
     rows = []
     for cost in ROUTE_COSTS:
-        legs = route_legs(region, points, cost, vehicle, opts.grid_co2_g_per_kwh)
+        legs = route_legs(region, points, cost, vehicle, opts.grid_co2_g_per_kwh, opts.co2_basis,
+                          opts.charger_efficiency)
         prof = join_profiles(region, legs, opts.use_grade)
         cycle = cycle_from_profile(prof, opts, name=f"{cost} route")
         problem = TripProblem.create(cycle, vehicle, soc_init=opts.soc_init, soc_min=opts.soc_min,
-                                     grid_co2_g_per_kwh=opts.grid_co2_g_per_kwh)
+                                     grid_co2_g_per_kwh=opts.grid_co2_g_per_kwh, co2_basis=opts.co2_basis,
+                                     charger_efficiency=opts.charger_efficiency)
         res = get_strategy(name, **opts.strategy_kwargs(name)).solve(problem)
         rows.append({"route_cost": cost, "strategy": name, "length_m": float(sum(leg.length_m for leg in legs)),
                      "duration_s": float(cycle.duration_s), "co2_g": res.co2.co2_g,
                      "co2_g_per_mi": res.co2.co2_g_per_mi, "fuel_g": res.co2.fuel_g,
+                     "co2_basis": res.co2.co2_basis,
                      "grid_energy_kwh": res.co2.grid_energy_kwh})
     return rows
 

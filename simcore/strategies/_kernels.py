@@ -70,6 +70,16 @@ def ecms_pick(fuel, chem, batt, count: int, lam: float, p_lo: float, p_hi: float
     return best
 
 
+@njit(cache=True)
+def standstill_pick(pt, batt, count: int, soc: float, dt: float, soc_floor: float, soc_max: float) -> int:
+    """Candidate of a standstill step for a causal strategy: engine off (0) unless the
+    accessory drain would take the SOC below ``soc_floor``; then the engine idles and the BAS
+    covers the accessories (1), as a charge-sustaining mode holds its floor."""
+    if count > 1 and step_soc(pt, 0, batt[0], soc, dt, soc_max) < soc_floor:
+        return 1
+    return 0
+
+
 def chemical_power_w(batt_w: np.ndarray, voc_v: float, r_dis: float, r_chg: float) -> np.ndarray:
     """Equivalent (open-circuit) battery power ``V_oc * I`` [W] of terminal powers at ``voc_v``.
 
@@ -87,12 +97,14 @@ def chemical_power_w(batt_w: np.ndarray, voc_v: float, r_dis: float, r_chg: floa
 def co2_parity_equivalence_factor(problem) -> float:
     """Equivalence factor at which a joule from the battery costs as much CO2 as one of fuel.
 
-    :math:`s_{CO2} = \\frac{c_{grid}/\\eta_{chg}}{c_{fuel}/Q_{lhv}}` with :math:`c_{grid}` [g/J at
-    the wall], :math:`c_{fuel}` [g CO2 per g fuel] and :math:`Q_{lhv}` [J/g]. With the thesis's
-    numbers (0.567 kg/kWh, B20 9.09 kg/gal) and an 86 % charger it is about 2.7.
+    :math:`s_{CO2} = \\frac{c_{batt}}{c_{fuel}/Q_{lhv}}` with :math:`c_{batt}` [g per J the cells
+    spend: the grid intensity on the battery basis, over the charger efficiency on the wall
+    basis, :attr:`simcore.problem.TripProblem.battery_co2_g_per_j`], :math:`c_{fuel}` [g CO2 per
+    g fuel] and :math:`Q_{lhv}` [J/g]. With the thesis's numbers (0.567 kg/kWh, B20 9.09 kg/gal)
+    it is about 2.33 on the battery basis and 2.71 on the wall basis with an 86 % charger.
     """
     veh = problem.vehicle
-    grid = problem.grid_co2_g_per_j / veh.charger_eff
+    grid = problem.battery_co2_g_per_j
     fuel = veh.fuel_co2_g_per_g / veh.fuel_lhv_j_per_g
     return float(grid / fuel)
 
@@ -140,6 +152,8 @@ def adaptive_ecms(pt, fuel, chem, batt, rear, count, kind, dt, soc0, soc_min, so
                 if pkind[m] == 2:
                     q_lo, q_hi = power_window_w(pt, soc_p, pdt[m], soc_min, soc_max)
                     jm = ecms_pick(pfuel[m], pchem[m], pbatt[m], pcount[m], lam, q_lo, q_hi)
+                elif pkind[m] == 0:
+                    jm = standstill_pick(pt, pbatt[m], pcount[m], soc_p, pdt[m], soc_min, soc_max)
                 soc_p = step_soc(pt, pkind[m], pbatt[m, jm], soc_p, pdt[m], soc_max)
             s_new = 0.5 * (s + s_prev) + kp * (ref_end[k] - soc_p)
             if s_new < s_lo:
@@ -154,6 +168,8 @@ def adaptive_ecms(pt, fuel, chem, batt, rear, count, kind, dt, soc0, soc_min, so
         if kind[k] == 2:
             p_lo, p_hi = power_window_w(pt, soc, dt[k], soc_min, soc_max)
             j = ecms_pick(fuel[k], chem[k], batt[k], count[k], s / lhv, p_lo, p_hi)
+        elif kind[k] == 0:
+            j = standstill_pick(pt, batt[k], count[k], soc, dt[k], soc_min, soc_max)
         choice[k] = rear[k, j]
         s_used[k] = s
         soc = step_soc(pt, kind[k], batt[k, j], soc, dt[k], soc_max)
@@ -177,8 +193,8 @@ def terminal_cost_g(problem: TripProblem, soc: np.ndarray) -> np.ndarray:
         vx = np.interp(x, bp, vb)
         return cum[i] + 0.5 * (vb[i] + vx) * (x - bp[i])
 
-    e_j = veh.capacity_c * (antiderivative(problem.soc_init) - antiderivative(soc)) / veh.charger_eff
-    return e_j * problem.grid_co2_g_per_j
+    e_j = veh.capacity_c * (antiderivative(problem.soc_init) - antiderivative(soc))
+    return e_j * problem.battery_co2_g_per_j
 
 
 @njit(cache=True)
@@ -196,7 +212,7 @@ def apply_policy(pt, pol, batt, rear, count, kind, dt, soc0, soc_min, soc_max, h
         elif i > npts - 1:
             i = npts - 1
         j = int(pol[k, i])
-        if kind[k] == 2:
+        if kind[k] != 1:  # traction and standstill steps have a choice
             p_lo, p_hi = power_window_w(pt, soc, dt[k], soc_min, soc_max)
             pj = batt[k, j]
             if pj > p_hi or pj < p_lo:

@@ -155,15 +155,29 @@ def get_strategy(name: str, **options: Any) -> Strategy:
 # --------------------------------------------------------------------------------------------
 
 
-def scalar_type(annotation: Any) -> type | None:
-    """``float``/``int``/``bool``/``str`` of an annotation (``X | None`` allowed), else None."""
+def _unoptional(annotation: Any) -> Any:
     args = typing.get_args(annotation)
     if typing.get_origin(annotation) in (typing.Union, types.UnionType):
         rest = [a for a in args if a is not type(None)]
-        if len(rest) != 1:
-            return None
-        annotation = rest[0]
+        return rest[0] if len(rest) == 1 else None
+    return annotation
+
+
+def scalar_type(annotation: Any) -> type | None:
+    """``float``/``int``/``bool``/``str`` of an annotation (``X | None`` allowed; a ``Literal``
+    of strings is ``str``), else None."""
+    annotation = _unoptional(annotation)
+    if typing.get_origin(annotation) is typing.Literal:
+        return str if all(isinstance(a, str) for a in typing.get_args(annotation)) else None
     return annotation if annotation in (bool, int, float, str) else None
+
+
+def choices(annotation: Any) -> tuple[str, ...] | None:
+    """The allowed values of a ``Literal`` option, else None."""
+    annotation = _unoptional(annotation)
+    if typing.get_origin(annotation) is typing.Literal:
+        return tuple(typing.get_args(annotation))
+    return None
 
 
 def public_fields(model: type[StrategyOptions]) -> dict[str, FieldInfo]:
@@ -243,6 +257,8 @@ def strategy_catalogue() -> list[dict[str, Any]]:
             t = scalar_type(f.annotation)
             assert t is not None
             entry: dict[str, Any] = {"type": t.__name__, "default": f.default, "description": f.description}
+            if choices(f.annotation):
+                entry["choices"] = list(choices(f.annotation) or ())
             for m in f.metadata:
                 for bound in ("ge", "gt", "le", "lt"):
                     if hasattr(m, bound):

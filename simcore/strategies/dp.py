@@ -27,6 +27,20 @@ then a forward pass applies the stored policy (the nearest grid point's control,
 nearest candidate that keeps the real SOC in its window if needed) and
 :func:`simcore.simulate.replay` runs it through the real model.
 
+Terminal SOC and objective
+--------------------------
+``terminal``: ``"floor"`` (default: the charge-depletion plan of the thesis, end at
+``soc_min``), ``"free"`` (the end priced by the grid term only) or a target SOC. The end
+constraint is a terminal penalty :math:`M\\,\\max(0, |x_N - x_{target}| - h)` added to the
+terminal cost, with :math:`M` ten times the CO2 of making the window's energy from fuel at
+20 % efficiency (:func:`end_penalty_g_per_soc`): no fuel saving pays for ending further away,
+so the DP ends on the target when it can and as close as it can otherwise (a trip within the
+all-electric range, or one whose last braking regenerates after the floor was reached).
+``objective``: ``"co2"`` (fuel CO2 plus the grid term) or ``"fuel"`` (fuel only). The result
+says whether the target was reached (``terminal_reached``, ``terminal_gap``) and gives the
+co-state at the start as an ECMS equivalence factor (``equivalence_factor``,
+:func:`costate_equivalence_factor`).
+
 Near ``soc_min`` the interpolation makes the DP conservative: a grid point whose successor
 lies between an infeasible and a feasible point gets a huge cost, so over a stop (the
 accessories draining the battery with no choice of control) the infeasible frontier climbs
@@ -60,20 +74,25 @@ from __future__ import annotations
 
 import math
 import time
+from typing import Literal
 
 import numpy as np
 from numba import njit, prange
-from pydantic import Field
+from pydantic import Field, field_validator
 
 from simcore.components import layout as L
 from simcore.components.battery import battery_current_a, ocv_v
-from simcore.problem import TripProblem, replay
+from simcore.problem import InvalidOptionError, TripProblem, replay
 from simcore.strategies._kernels import BIG, apply_policy, terminal_cost_g
 from simcore.strategies._options import control_step_field
 from simcore.strategies.base import OptionsHolder, StrategyOptions, register
 
 __all__ = ["BIG", "Dp", "DpOptions", "band_edges_of", "solve_dp", "terminal_cost_g"]
 INFEASIBLE = 1e15  # cost-to-go above this: no admissible path
+#: How close to soc_min the lowest SOC of a floor plan must come to count as reaching it [-]
+#: (0.5 % SOC, ~45 Wh): the grid's conservatism next to the floor (module notes) keeps the
+#: lowest SOC a few cells above it (UDDS x 6: 0.0013 at 1401 points, 0.0005 at 4001).
+FLOOR_TOLERANCE = 0.005
 
 
 @njit(cache=True)
@@ -125,7 +144,7 @@ def _backward(pt, cost, batt, count, kind, dt, soc_min, h, band_edges, terminal,
     for k in range(n - 1, -1, -1):
         _shifts(pt, batt, count, kind, dt, k, soc_min, h, band_edges, m_arr, w_arr)
         cnt = count[k]
-        braking = kind[k] != 2
+        braking = kind[k] == 1  # one candidate, regeneration cut at soc_max
         for b in prange(nb):
             i0 = band_edges[b]
             i1 = band_edges[b + 1]
@@ -177,23 +196,64 @@ def band_edges_of(soc_points: int, soc_bands: int) -> np.ndarray:
     return np.linspace(0, soc_points, nb + 1).round().astype(np.int64)
 
 
-def solve_dp(problem: TripProblem, soc_points: int, control_step_w: float | None, soc_bands: int):
+def end_penalty_g_per_soc(problem: TripProblem) -> float:
+    """Weight of the terminal constraint [g per unit SOC off the target] (module notes).
+
+    Ten times the CO2 of making the whole window's battery energy from fuel at 20 % engine
+    efficiency: no saving of fuel can pay for ending one grid step further from the target,
+    so the DP reaches it whenever it can and gets as close as it can otherwise.
+    """
+    veh = problem.vehicle
+    from simcore.co2 import battery_energy_between_j
+
+    e_window = battery_energy_between_j(veh, problem.soc_min, problem.soc_max)
+    return float(10.0 * veh.fuel_co2_g_per_g * e_window / (0.2 * veh.fuel_lhv_j_per_g)
+                 / (problem.soc_max - problem.soc_min))
+
+
+def terminal_target(problem: TripProblem, terminal: str) -> float | None:
+    """The end SOC a terminal option asks for (None: free end)."""
+    if terminal == "free":
+        return None
+    if terminal == "floor":
+        return problem.soc_min
+    x = float(terminal)
+    if not problem.soc_min <= x <= problem.soc_max:
+        raise InvalidOptionError(f"dp terminal SOC {x} is outside the window [{problem.soc_min}, {problem.soc_max}]")
+    return x
+
+
+def dp_terminal_cost_g(problem: TripProblem, grid: np.ndarray, terminal: str, objective: str) -> np.ndarray:
+    """Terminal cost on the SOC grid [g] (module notes): the grid CO2 of the SOC swing (CO2
+    objective) or nothing (fuel objective), plus the end constraint's penalty."""
+    base = terminal_cost_g(problem, grid) if objective == "co2" else np.zeros_like(grid)
+    target = terminal_target(problem, terminal)
+    if target is None:
+        return base
+    h = grid[1] - grid[0]
+    off = np.maximum(np.abs(grid - target) - h * (1.0 + 1e-9), 0.0)
+    return base + end_penalty_g_per_soc(problem) * off
+
+
+def solve_dp(problem: TripProblem, soc_points: int, control_step_w: float | None, soc_bands: int,
+             terminal: str = "free", objective: str = "co2"):
     """Backward recursion and forward pass; returns (rear powers, table, info dict)."""
     tab = problem.table(control_step_w)
     steps = problem.steps
     h = (problem.soc_max - problem.soc_min) / (soc_points - 1)
     grid = problem.soc_min + h * np.arange(soc_points)
-    terminal = terminal_cost_g(problem, grid).astype(np.float32)
+    end_cost = dp_terminal_cost_g(problem, grid, terminal, objective).astype(np.float32)
     cost = (tab.fuel_rate_g_s * steps.dt_s[:, None] * problem.fuel_co2_g_per_g).astype(np.float32)
     edges = band_edges_of(soc_points, soc_bands)
     pol_dtype = np.uint8 if tab.width <= 256 else np.uint16
     pol = np.empty((tab.count.shape[0], soc_points), dtype=pol_dtype)
     pt = problem.powertrain
     v0 = _backward(pt, cost, tab.battery_power_w, tab.count, tab.kind, steps.dt_s, problem.soc_min, h,
-                   edges, terminal, pol)
+                   edges, end_cost, pol)
     rear, moved = apply_policy(pt, pol, tab.battery_power_w, tab.rear_power_w, tab.count, tab.kind, steps.dt_s,
                            problem.soc_init, problem.soc_min, problem.soc_max, h)
-    v_init = float(np.interp(problem.soc_init, grid, v0.astype(float)))
+    v0f = v0.astype(float)
+    v_init = float(np.interp(problem.soc_init, grid, v0f))
     info = {
         "soc_points": int(soc_points),
         "soc_step": float(h),
@@ -203,8 +263,36 @@ def solve_dp(problem: TripProblem, soc_points: int, control_step_w: float | None
         "policy_bytes": int(pol.nbytes),
         "predicted_co2_g": v_init if v_init < INFEASIBLE else float("inf"),
         "policy_corrections": int(moved),
+        "equivalence_factor": costate_equivalence_factor(problem, grid, v0f),
     }
     return rear, tab, info
+
+
+def costate_equivalence_factor(problem: TripProblem, grid: np.ndarray, v0: np.ndarray) -> float | None:
+    """The equivalence factor the DP's cost-to-go implies at the start [-].
+
+    Notes
+    -----
+    The co-state is the slope of the optimal cost-to-go at the initial SOC,
+    :math:`\\lambda = -\\partial V_0/\\partial x` [g CO2 per unit SOC]; per joule leaving the cells it is
+    :math:`\\lambda / (Q\\,V_{oc}(x_0))`, and in ECMS form (eq. 4.4, fuel grams per joule of
+    fuel energy)
+
+    .. math:: s = \\frac{\\lambda}{Q\\,V_{oc}(x_0)} \\cdot \\frac{Q_{lhv}}{c_{fuel}}
+
+    -- the constant factor an ECMS would use to follow this plan while no SOC bound is active
+    (Pontryagin's minimum principle; Sciarretta and Guzzella 2004). Estimated by a one-sided
+    difference over the ten grid points below the start (the start is usually the top of the
+    window); None if they are infeasible.
+    """
+    i0 = int(np.clip(np.searchsorted(grid, problem.soc_init) , 1, grid.size - 1))
+    lo = max(0, i0 - 10)
+    if not (v0[lo] < INFEASIBLE and v0[i0] < INFEASIBLE) or i0 == lo:
+        return None
+    lam = -(v0[i0] - v0[lo]) / (grid[i0] - grid[lo])
+    veh = problem.vehicle
+    voc = float(np.interp(problem.soc_init, veh.ocv_soc, veh.ocv_v))
+    return float(lam / (veh.capacity_c * voc) * veh.fuel_lhv_j_per_g / veh.fuel_co2_g_per_g)
 
 
 class DpOptions(StrategyOptions):
@@ -215,6 +303,23 @@ class DpOptions(StrategyOptions):
     control_step_w: float | None = control_step_field(1000.0)
     soc_bands: int = Field(32, ge=1, le=4096,
                            description="bands over which a control's SOC change is held constant")
+    terminal: str = Field("floor", max_length=16,
+                          description="end of the trip: floor (end at soc_min within one grid step, the "
+                                      "charge-depletion plan), free (priced by the grid term), or a target SOC")
+    objective: Literal["co2", "fuel"] = Field("co2", description="what the DP minimises: total CO2 or fuel")
+
+    @field_validator("terminal")
+    @classmethod
+    def _terminal(cls, v: str) -> str:
+        if v in ("floor", "free"):
+            return v
+        try:
+            x = float(v)
+        except ValueError:
+            raise ValueError(f"terminal must be floor, free or a SOC in [0, 1]; got {v!r}") from None
+        if not (0.0 <= x <= 1.0):
+            raise ValueError(f"terminal SOC must be in [0, 1]; got {x}")
+        return str(x)
 
 
 @register
@@ -234,8 +339,22 @@ class Dp(OptionsHolder):
     def solve(self, problem: TripProblem, *, started: float | None = None):
         t0 = time.perf_counter() if started is None else started
         o = self.opts
-        rear, tab, info = solve_dp(problem, o.soc_points, o.control_step_w, o.soc_bands)
+        rear, tab, info = solve_dp(problem, o.soc_points, o.control_step_w, o.soc_bands, o.terminal, o.objective)
         opts = self.options()
         opts["control_step_w"] = info["control_step_w"]
-        return replay(problem, rear, strategy=self.name, table=tab, started=t0, options=opts,
-                      extras={"grid": info})
+        res = replay(problem, rear, strategy=self.name, table=tab, started=t0, options=opts,
+                     extras={"grid": info, "equivalence_factor": info["equivalence_factor"]})
+        target = terminal_target(problem, o.terminal)
+        if target is not None:
+            # floor: the battery was used down to it (a trip that ends braking regenerates
+            # after the floor, so the end can sit a little above); a target SOC: the end is on it
+            h = info["soc_step"] + 1e-6
+            if o.terminal == "floor":
+                gap = float(np.min(res.soc)) - target
+                reached = gap <= max(h, FLOOR_TOLERANCE)
+            else:
+                gap = res.soc_final - target
+                reached = abs(gap) <= h
+            res.extras["terminal_reached"] = bool(reached)
+            res.extras["terminal_gap"] = gap
+        return res

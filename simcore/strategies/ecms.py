@@ -46,6 +46,7 @@ from simcore.strategies._kernels import (
     co2_parity_equivalence_factor,
     ecms_pick,
     power_window_w,
+    standstill_pick,
 )
 from simcore.strategies._options import (
     control_step_field,
@@ -80,6 +81,8 @@ def _ecms(pt, fuel, chem, batt, rear, count, kind, dt, soc0, soc_min, soc_max, s
             p_lo, p_hi = power_window_w(pt, soc, dt[k], soc_min, soc_max)
             w = penalty_weight(soc, soc_c, half_window, exponent) if use_penalty else 1.0
             j = ecms_pick(fuel[k], chem[k], batt[k], count[k], s * w / lhv, p_lo, p_hi)
+        elif kind[k] == 0:
+            j = standstill_pick(pt, batt[k], count[k], soc, dt[k], soc_min, soc_max)
         choice[k] = rear[k, j]
         soc = step_soc(pt, kind[k], batt[k, j], soc, dt[k], soc_max)
     return choice

@@ -14,6 +14,11 @@ Rule
   :math:`s = s_0 + k_{cs} (SOC_{target} - SOC)`, :math:`s_0` the CO2-parity factor
   (:func:`co2_parity_equivalence_factor`), ``cs_gain`` = 50. The margin (default 0.01) keeps room
   for the accessory drain at standstill, when the engine is off.
+* **The floor holds**: traction choices keep the next SOC at or above ``soc_min + soc_margin``
+  (default 0.002: braking steps with the engine off can drain a little, the motor's losses
+  exceeding a light regeneration); at a standstill where the accessories would take the SOC
+  below ``soc_min``, the engine idles and the BAS covers them
+  (:func:`simcore.powertrain.standstill_charge_flows`), as a charge-sustaining mode does.
 """
 
 from __future__ import annotations
@@ -44,12 +49,12 @@ from simcore.strategies._kernels import (
     nominal_ocv_v,
     power_window_w,
 )
-from simcore.strategies._options import control_step_field
+from simcore.strategies._options import control_step_field, soc_margin_field
 from simcore.strategies.base import OptionsHolder, StrategyOptions, register
 
 
 @njit(cache=True)
-def _ev_cs(pt, v_mps, p_demand_w, dt, soc0, soc_min, soc_max, soc_cs, s0, k_cs, lhv, voc_nom,
+def _ev_cs(pt, v_mps, p_demand_w, dt, soc0, soc_min, soc_floor, soc_max, soc_cs, s0, k_cs, lhv, voc_nom,
            control_step_w, max_cand):
     """EV/CS over the trip, evaluating candidates only where the rule needs them.
 
@@ -75,14 +80,18 @@ def _ev_cs(pt, v_mps, p_demand_w, dt, soc0, soc_min, soc_max, soc_cs, s0, k_cs, 
     for k in range(n):
         v = v_mps[k]
         p = p_met[k]
-        p_lo, p_hi = power_window_w(pt, soc, dt[k], soc_min, soc_max)
+        p_lo, p_hi = power_window_w(pt, soc, dt[k], soc_floor, soc_max)
         if not cs and soc <= soc_cs:
             cs = True
         if v <= 0.0 or p <= 0.0:
             kind[k] = 0 if v <= 0.0 else 1
             braking_flows(pt, max(v, 0.0), min(p, 0.0) if v > 0.0 else 0.0, 1.0, tmp)
             choice[k] = tmp[9]
-            soc = step_soc(pt, kind[k], tmp[1], soc, dt[k], soc_max)
+            nxt = step_soc(pt, kind[k], tmp[1], soc, dt[k], soc_max)
+            if kind[k] == 0 and nxt < soc_min:  # hold the floor: the engine idles, the BAS covers the accessories
+                choice[k] = pt[L.AUX_W]
+                nxt = soc
+            soc = nxt
             continue
         kind[k] = 2
         p, short, rear_lo, rear_hi, front_max = step_setup(pt, v, p, ctx)
@@ -122,6 +131,7 @@ class EvCsOptions(StrategyOptions):
                              description="SOC above soc_min at which charge sustaining starts [-]")
     cs_gain: float = Field(50.0, ge=0.0, le=10_000.0,
                            description="proportional SOC feedback gain of the CS mode on s [-]")
+    soc_margin: float = soc_margin_field()
     control_step_w: float | None = control_step_field()
 
 
@@ -142,7 +152,8 @@ class EvCs(OptionsHolder):
         steps = problem.steps
         rear, kind, shortfall, p_met = _ev_cs(
             problem.powertrain, steps.speed_mps, steps.wheel_power_demand_w, steps.dt_s,
-            problem.soc_init, problem.soc_min, problem.soc_max, problem.soc_min + o.cs_margin,
+            problem.soc_init, problem.soc_min, problem.soc_min + o.soc_margin, problem.soc_max,
+            problem.soc_min + o.cs_margin,
             s0, o.cs_gain, veh.fuel_lhv_j_per_g, nominal_ocv_v(problem), step_w,
             max_candidates(veh, step_w),
         )

@@ -113,7 +113,8 @@ class AecmsPreview(OptionsHolder):
             return problem
         return TripProblem.create(base, problem.vehicle, soc_init=problem.soc_init, soc_min=problem.soc_min,
                                   soc_max=problem.soc_max, grid_co2_g_per_kwh=problem.grid_co2_g_per_kwh,
-                                  control_step_w=problem.control_step_w)
+                                  control_step_w=problem.control_step_w, co2_basis=problem.co2_basis,
+                                  charger_efficiency=problem.charger_efficiency)
 
     def solve(self, problem: TripProblem, *, started: float | None = None):
         t0 = time.perf_counter() if started is None else started

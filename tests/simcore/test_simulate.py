@@ -154,10 +154,14 @@ def test_lazy_ev_cs_equals_choosing_from_the_full_table():
     soc_cs = problem.soc_min + 0.01
     soc, cs = problem.soc_init, False
     socs = [soc]
+    floor = problem.soc_min + 0.002  # traction choices keep soc_margin above soc_min
     for k in range(tab.count.shape[0]):
-        p_lo, p_hi = power_window_w(pt, soc, dt[k], problem.soc_min, problem.soc_max)
+        p_lo, p_hi = power_window_w(pt, soc, dt[k], floor, problem.soc_max)
         cs = cs or soc <= soc_cs
         j = 0
+        if tab.kind[k] == 0:  # the engine idles to cover the accessories only where they'd cross soc_min
+            if step_soc(pt, 0, tab.battery_power_w[k, 0], soc, dt[k], problem.soc_max) < problem.soc_min:
+                j = 1
         if tab.kind[k] == 2:
             batt = tab.battery_power_w[k, : tab.count[k]]
             inside = np.nonzero((batt <= p_hi) & (batt >= p_lo))[0]
