@@ -104,6 +104,13 @@ class StrategyOptions(_StrategyOptionFields):
         return self
 
 
+class EcoVelocityRequest(Strict):
+    """Plan an eco-driving velocity too (DP over distance, simcore.eco_velocity)."""
+
+    time_slack: float = Field(0.0, ge=0, le=1, allow_inf_nan=False,
+                              description="arrive no later than the predicted drive x (1 + time_slack) [-]")
+
+
 class PlanRequest(StrategyOptions):
     """A trip: origin, destination and the plan options."""
 
@@ -124,11 +131,44 @@ class PlanRequest(StrategyOptions):
     driver: Literal["calm", "typical", "brisk"] = Field("typical", description="driver preset of the velocity model")
     compare_routes: bool = Field(False, description="also compare the CO2 of the distance, time and co2 routes")
     full_velocity: bool = Field(False, description="return the whole 1 Hz velocity (else down-sampled to 1500 points)")
+    eco_velocity: EcoVelocityRequest | None = Field(
+        None, description="also plan the CO2-optimal velocity within a time budget and run every strategy on it "
+        '(e.g. {"time_slack": 0.05}); the plan gains an "eco" section')
 
     def options_dict(self) -> dict[str, Any]:
-        d = self.model_dump(exclude={"origin", "destination"})
+        d = self.model_dump(exclude={"origin", "destination", "eco_velocity"})
         d["via"] = [p.pair() for p in self.via]
+        if self.eco_velocity is not None:
+            d["eco_time_slack"] = self.eco_velocity.time_slack
         return d
+
+
+class ProgressRequest(Strict):
+    """Where the vehicle is, its SOC and the time since it set off: re-plan the rest."""
+
+    model_config = ConfigDict(extra="forbid", json_schema_extra={"examples": [
+        {"lat_deg": 40.0114, "lon_deg": -83.0364, "soc": 0.8, "time_s": 240},
+        {"distance_m": 12000, "soc": 0.6, "time_s": 1500}]})
+
+    lat_deg: float | None = Field(None, ge=-90, le=90, allow_inf_nan=False, description="latitude [deg]")
+    lon_deg: float | None = Field(None, ge=-180, le=180, allow_inf_nan=False, description="longitude [deg]")
+    distance_m: float | None = Field(None, ge=0, le=2_000_000, allow_inf_nan=False,
+                                     description="distance driven along the trip [m] (instead of lat/lon)")
+    soc: float = Field(ge=0, le=1, allow_inf_nan=False, description="battery state of charge now [-]")
+    time_s: float = Field(ge=0, le=7 * 86400, allow_inf_nan=False, description="time since the trip started [s]")
+    speed_mps: float | None = Field(None, ge=0, le=70, allow_inf_nan=False,
+                                    description="speed now [m/s] (default: the plan's eco speed there)")
+    horizon_m: float = Field(5000.0, ge=200, le=100_000, allow_inf_nan=False,
+                             description="re-plan the eco velocity this far ahead [m]")
+
+    @model_validator(mode="after")
+    def _one_position(self):
+        has_ll = self.lat_deg is not None or self.lon_deg is not None
+        if has_ll and (self.lat_deg is None or self.lon_deg is None):
+            raise ValueError("give both lat_deg and lon_deg (or distance_m instead)")
+        if has_ll == (self.distance_m is not None):
+            raise ValueError("give the position as lat_deg/lon_deg or as distance_m (exactly one of them)")
+        return self
 
 
 class Profile(Strict):

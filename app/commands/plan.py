@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import sys
+from collections.abc import Callable, Iterator
 from typing import Any
 
 from app.commands.strategy_flags import (
@@ -59,6 +61,10 @@ def register(subparsers: Any) -> None:
     p.add_argument("--compare-routes", action="store_true",
                    help="also show the CO2 of the distance, time and co2 routes side by side")
     p.add_argument("--full-velocity", action="store_true", help="include the full 1 Hz velocity in --json")
+    p.add_argument("--eco", action="store_true",
+                   help="also plan the CO2-optimal (eco-driving) velocity and run every strategy on it")
+    p.add_argument("--time-slack", type=float, default=None, metavar="FRACTION",
+                   help="with --eco: arrive no later than the predicted drive x (1 + FRACTION); default 0")
     p.add_argument("--json", action="store_true", help="print the whole Plan as JSON")
     add_lazily(p, lambda q: add_strategy_flags(q, exclude=("seed", "control_step_w")))
     p.set_defaults(func=run)
@@ -86,19 +92,45 @@ def run(args: argparse.Namespace) -> int:
         charger_efficiency=args.charger_efficiency, round_trips=round_trips,
         use_grade=not args.no_grade, driver=args.driver, compare_routes=args.compare_routes,
         full_velocity=args.full_velocity, strategy_options=strategy_options(args, exclude=("seed", "control_step_w")),
+        eco_time_slack=(0.0 if args.time_slack is None else args.time_slack) if args.eco else None,
     )
-    tty = sys.stderr.isatty()
+    if args.time_slack is not None and not args.eco:
+        raise PlanOptionError("--time-slack needs --eco")
+    if sys.stderr.isatty():
+        with stage_bar() as progress:
+            result = plan(origin, dest, opts, progress=progress).to_dict()
+    else:
+        def log_stage(stage: str, frac: float) -> None:
+            if not args.json:  # a log (pipe or file) gets one line per stage
+                print(f"[{frac:4.0%}] {stage}", file=sys.stderr, flush=True)
 
-    def progress(stage: str, frac: float) -> None:
-        if tty or not args.json:
-            print(f"[{frac:4.0%}] {stage}", file=sys.stderr, flush=True)
-
-    result = plan(origin, dest, opts, progress=progress).to_dict()
+        result = plan(origin, dest, opts, progress=log_stage).to_dict()
     if args.json:
         print(json.dumps(result))
     else:
         print(format_plan(result))
     return 0
+
+
+@contextlib.contextmanager
+def stage_bar() -> Iterator[Callable[[str, float], None]]:
+    """A rich progress bar on stderr for the plan's stages; yields the ``progress`` callback.
+
+    Transient: it disappears when the plan is done, leaving the table (or JSON) alone.
+    """
+    from rich.console import Console
+    from rich.progress import BarColumn, Progress, TaskProgressColumn, TextColumn, TimeElapsedColumn
+
+    bar = Progress(TextColumn("plan"), BarColumn(), TaskProgressColumn(),
+                   TextColumn("{task.description}"), TimeElapsedColumn(),
+                   console=Console(stderr=True), transient=True)
+    task = bar.add_task("route", total=1.0)
+
+    def progress(stage: str, frac: float) -> None:
+        bar.update(task, completed=frac, description=stage)
+
+    with bar:
+        yield progress
 
 
 def format_plan(p: dict[str, Any]) -> str:
@@ -132,6 +164,8 @@ def format_plan(p: dict[str, Any]) -> str:
         lines.append(cd["note"])
         if cd.get("equivalence_factor") is not None:
             lines.append(f"equivalence factor of the DP plan (its co-state): s = {cd['equivalence_factor']:.3f}")
+    if p.get("eco"):
+        lines += ["", *format_eco(p)]
     if p.get("route_comparison"):
         lines += ["", f"{'route by':<10}{'length km':>10}{'time min':>10}{'CO2 g/mi':>10}  (strategy {p['route_comparison'][0]['strategy']})"]
         for row in p["route_comparison"]:
@@ -139,3 +173,22 @@ def format_plan(p: dict[str, Any]) -> str:
                          f"{row['co2_g'] / (row['length_m'] * (2 * (trip['round_trips'] or 0.5)) / M_PER_MI):>10.1f}")
     lines += ["", p["attribution"]]
     return "\n".join(lines)
+
+
+def format_eco(p: dict[str, Any]) -> list[str]:
+    """The eco-driving lines of the plan's text output."""
+    eco = p["eco"]
+    lines = [
+        f"eco         velocity planned within {eco['time_budget_s'] / 60:.1f} min (predicted "
+        f"{eco['predicted_time_s'] / 60:.1f} min x (1 + {eco['time_slack']:g})): arrives in "
+        f"{eco['eco_time_s'] / 60:.1f} min; equivalence factor {eco['equivalence_factor']:.3f} "
+        f"({eco['equivalence_factor_source'].split(':')[0]})",
+        f"{'strategy':<15}{'CO2 g/mi':>10}{'predicted':>11}{'saved g':>9}{'saved %':>9}{'SOC end':>9}",
+    ]
+    for name, s in eco["strategies"].items():
+        sv = eco["co2_saved"].get(name, {})
+        pred = p["strategies"].get(name, {}).get("co2_g_per_mi")
+        lines.append(f"{name:<15}{s['co2_g_per_mi']:>10.1f}{(pred or float('nan')):>11.1f}"
+                     f"{sv.get('co2_g', float('nan')):>9.0f}{sv.get('percent', float('nan')):>9.1f}"
+                     f"{s['soc_final']:>9.3f}")
+    return lines

@@ -78,6 +78,7 @@ class PlanOptions:
     driver: str
     compare_routes: bool
     full_velocity: bool
+    eco_time_slack: float | None  # None: no eco velocity; else plan it within this time slack
     strategy_options: dict[str, Any]
 
     def __init__(self, *, region: str = "columbus", route_cost: str = "distance",
@@ -87,7 +88,7 @@ class PlanOptions:
                  grid_co2_g_per_kwh: float | None = None, co2_basis: str = "battery",
                  charger_efficiency: float | None = None, round_trips: int | None = None, use_grade: bool = True,
                  driver: str = "typical", compare_routes: bool = False, full_velocity: bool = False,
-                 strategy_options: dict[str, Any] | None = None, **flat_strategy_options: Any):
+                 eco_time_slack: float | None = None, strategy_options: dict[str, Any] | None = None, **flat_strategy_options: Any):
         from simcore.strategies import option_fields
 
         self.region = region
@@ -107,6 +108,7 @@ class PlanOptions:
         self.driver = driver
         self.compare_routes = compare_routes
         self.full_velocity = full_velocity
+        self.eco_time_slack = eco_time_slack
         given = {**(strategy_options or {}), **flat_strategy_options}
         known = option_fields()
         unknown = sorted(set(given) - set(known))
@@ -149,6 +151,9 @@ class PlanOptions:
             raise PlanOptionError(f"round_trips must be >= 1 (or omitted for a one-way trip); got {self.round_trips}")
         if self.driver not in DRIVER_PRESETS:
             raise PlanOptionError(f"driver must be one of {', '.join(DRIVER_PRESETS)}; got {self.driver!r}")
+        if self.eco_time_slack is not None and not 0 <= self.eco_time_slack <= 1:
+            raise PlanOptionError(f"eco time_slack must lie in [0, 1] (0: no later than the predicted drive); "
+                                  f"got {self.eco_time_slack}")
         try:
             # bounds live in each strategy's options model: every strategy that takes a given
             # option checks it, requested or not (a bad value is an error either way)
@@ -312,6 +317,8 @@ class Plan:
     dp_free_end : dict, optional
         When ``dp`` ran with a terminal constraint: the free-end DP's ``soc_final`` and
         ``co2_g_per_mi`` (same grid), so the plan can say whether the two optima differ.
+    eco : dict, optional
+        The eco-velocity section (:func:`app.services.eco.eco_section`, JSON-ready).
     """
 
     origin: tuple[float, float]
@@ -328,6 +335,7 @@ class Plan:
     route_comparison: list[dict[str, Any]] | None
     timings_s: dict[str, float]
     dp_free_end: dict[str, Any] | None = None
+    eco: dict[str, Any] | None = None
 
     @property
     def trip_distance_m(self) -> float:
@@ -434,6 +442,7 @@ class Plan:
             "co2": self.co2_basis_json(),
             "charge_depletion": self.charge_depletion_json(),
             "strategies": {name: self.strategy_json(name) for name in self.results},
+            "eco": self.eco,
             "route_comparison": self.route_comparison,
             "timings_s": dict(self.timings_s),
             "attribution": self.attribution,
@@ -465,7 +474,7 @@ def plan(
     opts = options or PlanOptions()
     opts.validate()
     report = progress or (lambda stage, frac: None)
-    n_stages = 3 + len(opts.strategies)
+    n_stages = 3 + len(opts.strategies) + (opts.eco_time_slack is not None)
     timings: dict[str, float] = {}
     t_all = time.perf_counter()
 
@@ -512,6 +521,19 @@ def plan(
         free_end = {"soc_final": free.soc_final, "co2_g_per_mi": free.co2.co2_g_per_mi, "co2_g": free.co2.co2_g}
         timings["strategy:dp free end"] = time.perf_counter() - t
 
+    eco = None
+    if opts.eco_time_slack is not None:
+        from app.services.eco import eco_section
+
+        report("eco velocity", (3 + len(opts.strategies)) / n_stages)
+        t = time.perf_counter()
+        eco = eco_section(
+            prof, cycle=cycle, problem=problem, vehicle=vehicle, time_slack=opts.eco_time_slack,
+            driver=opts.driver, seed=opts.seed, round_trips=opts.round_trips, strategies=opts.strategies,
+            run_strategy=lambda name, pr: get_strategy(name, **opts.strategy_kwargs(name)).solve(pr),
+            predicted={n: r.summary() for n, r in results.items()}, problem_kw=problem_kw)
+        timings["eco"] = time.perf_counter() - t
+
     comparison = None
     if opts.compare_routes:
         t = time.perf_counter()
@@ -522,7 +544,7 @@ def plan(
     return Plan(origin=(float(origin[0]), float(origin[1])), destination=(float(destination[0]), float(destination[1])),
                 options=opts, region=region.name, attribution=region.attribution, legs=legs, profile=prof,
                 cycle=cycle, cycle_statistics=stats, problem=problem, results=results,
-                route_comparison=comparison, timings_s=timings, dp_free_end=free_end)
+                route_comparison=comparison, timings_s=timings, dp_free_end=free_end, eco=eco)
 
 
 def compare_routes(region, vehicle, points, opts: PlanOptions) -> list[dict[str, Any]]:

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from simcore.co2 import battery_energy_between_j, trip_co2
+from simcore.co2 import trip_co2
 from simcore.cycles import DriveCycle, load_cycle
 from simcore.problem import InvalidOptionError, TripProblem, replay
 from simcore.strategies import get_strategy
