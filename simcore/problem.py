@@ -289,6 +289,15 @@ class TripProblem:
         return float(_all_electric_end_soc(self.powertrain, tab.battery_power_w, tab.kind, self.steps.dt_s,
                                            self.soc_init, self.soc_max))
 
+    def soc_ref_end_from(self, step: int, soc: float) -> float:
+        """:attr:`soc_ref_end` for the rest of the trip from step ``step`` at SOC ``soc`` [-]
+        (re-planning from a position along the trip)."""
+        tab = self.table()
+        k = int(np.clip(step, 0, tab.kind.shape[0]))
+        end = float(_all_electric_end_soc(self.powertrain, tab.battery_power_w[k:], tab.kind[k:], self.steps.dt_s[k:],
+                                          float(soc), self.soc_max))
+        return max(self.soc_min, min(end, float(soc)))
+
     @property
     def within_all_electric_range(self) -> bool:
         """The trip can be driven with the SOC staying above ``soc_min`` all-electric [-]."""
@@ -296,17 +305,21 @@ class TripProblem:
 
     @property
     def soc_ref_end(self) -> float:
-        """End SOC of the reference [-]: ``soc_min`` (eq. 4.6), or the all-electric end SOC
-        when the trip is within the all-electric range (the floor cannot be reached, and a
-        reference falling to it would pretend otherwise)."""
+        """The lowest end SOC the trip allows [-]: ``soc_min``, or the all-electric end SOC
+        when the trip is within the all-electric range (the floor cannot be reached)."""
         return max(self.soc_min, min(self.all_electric_end_soc, self.soc_init))
 
     def soc_ref(self, distance_m: np.ndarray) -> np.ndarray:
-        """Linear reference SOC in distance, thesis eq. 4.6 [-], ending at :attr:`soc_ref_end`."""
+        """Linear reference SOC in distance, thesis eq. 4.6 [-], from ``soc_init`` to ``soc_min``.
+
+        On a trip within the all-electric range (:attr:`within_all_electric_range`) the floor
+        cannot be reached; the plan says so and marks the reference as not meaningful
+        (:attr:`soc_ref_end` is where it could end instead).
+        """
         d = self.trip_distance_m
         dist = np.asarray(distance_m, dtype=float)
         frac = np.clip(dist / d, 0.0, 1.0) if d > 0 else np.zeros_like(dist)
-        return self.soc_init - frac * (self.soc_init - self.soc_ref_end)
+        return self.soc_init - frac * (self.soc_init - self.soc_min)
 
     @property
     def fuel_co2_g_per_g(self) -> float:

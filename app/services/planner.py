@@ -384,7 +384,8 @@ class Plan:
         free = self.dp_free_end
         if pb.within_all_electric_range:
             note = (f"This trip is within the all-electric range: driven all-electric it ends at SOC "
-                    f"{pb.all_electric_end_soc:.3f}, above the floor {pb.soc_min:.2f}; the reference SOC ends there too.")
+                    f"{pb.all_electric_end_soc:.3f}, above the floor {pb.soc_min:.2f}, so no plan reaches the floor "
+                    "and the linear reference to it (eq. 4.6) is not a target here.")
         elif dp is not None and free is not None:
             if abs(free["soc_final"] - dp.soc_final) > 0.01:
                 note = (f"The free-end CO2 optimum differs: it ends at SOC {free['soc_final']:.3f} "

@@ -116,10 +116,16 @@ def test_every_strategy_runs_and_dp_is_best(which, request):
         assert 0.25 - 1e-9 <= s["soc_final"] <= 0.95, name
         assert len(s["soc_trace"]["soc"]) == len(s["soc_trace"]["distance_m"])
     if "dp" in p["strategies"]:
-        dp = p["strategies"]["dp"]["co2_g"]
+        # the free-end DP is the CO2 optimum; the plan's dp is the charge-depletion plan
+        # (terminal floor), which uses at least as much battery as any strategy
+        cd = p["charge_depletion"]
+        free = cd["free_end"]["co2_g"]
+        dp = p["strategies"]["dp"]
         for name, s in p["strategies"].items():
             # DP at a coarse grid: allow its stated discretisation error of 1 %
-            assert dp <= s["co2_g"] * 1.01, name
+            assert free <= s["co2_g"] * 1.01, name
+            assert dp["soc_final"] <= s["soc_final"] + 0.01, name
+        assert cd["within_all_electric_range"] == (not cd["dp_terminal_reached"])
 
 
 def test_plan_sections(columbus_plan):

@@ -84,9 +84,9 @@ def test_an_aggressive_driver_gets_a_shallower_reference_and_a_dearer_battery(th
     from app.services.planner import join_profiles
 
     prof = join_profiles(ctx.region, ctx.legs, True)
-    brisk = predict_velocity(prof["distance_m"], prof["speed_limit_mps"], stop_distance_m=prof["stop_distance_m"],
-                             stop_kind=prof["stop_kind"], curvature_1_m=prof["curvature_1_m"], grade=prof["grade"],
-                             turn_angle_deg=prof["turn_angle_deg"],
+    brisk = predict_velocity(prof.distance_m, prof.speed_limit_mps, stop_distance_m=prof.stop_distance_m,
+                             stop_kind=prof.stop_kind, curvature_1_m=prof.curvature_1_m, grade=prof.grade,
+                             turn_angle_deg=prof.turn_angle_deg,
                              driver=replace(DRIVER_PRESETS["brisk"], traffic_factor=1.05)).round_trip().repeat(2)
     # planned: the charge-depletion plan's factor on the predicted first half; driven: brisker,
     # on electricity as long as it lasts (EV/CS), as a vehicle that ignored the plan would

@@ -128,16 +128,14 @@ def test_dp_bad_terminal(bad):
 
 
 def test_all_electric_range_and_the_reference():
-    """One UDDS (7.5 mi) is within the all-electric range; six are not. The reference SOC
-    ends where all-electric driving ends when the floor cannot be reached."""
+    """One UDDS (7.5 mi) is within the all-electric range; six are not."""
     short = TripProblem.create(load_cycle("udds"))
     long = TripProblem.create(load_cycle("udds").repeat(6))
     assert short.within_all_electric_range and not long.within_all_electric_range
     ev = get_strategy("ev_cs").solve(short)
     assert ev.co2.fuel_g == 0.0  # all-electric: the independent check of the estimate
     assert short.all_electric_end_soc == pytest.approx(ev.soc_final, abs=1e-9)
-    assert short.soc_ref(short.cycle.distance_m)[-1] == pytest.approx(ev.soc_final)
-    assert long.soc_ref(long.cycle.distance_m)[-1] == pytest.approx(long.soc_min)
+    assert short.soc_ref_end == pytest.approx(ev.soc_final) and long.soc_ref_end == long.soc_min
     dp = get_strategy("dp").solve(short)
     assert not dp.extras["terminal_reached"]  # the floor is out of reach: said, not pretended
 
