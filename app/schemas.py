@@ -128,6 +128,8 @@ class PlanRequest(StrategyOptions):
                                   max_length=8, description="power-split strategies (GET /v1/strategies)")
     round_trips: int | None = Field(None, ge=1, le=50, description="make the trip N round trips (velocity and grade reversed)")
     use_grade: bool = Field(True, description="use the region's DEM grade (false: flat)")
+    allow_gaps: bool = Field(False, description="where the route leaves the DEM, hold the nearest valid elevation "
+                             "(the plan reports elevation.length_without_dem_m) instead of answering 422")
     driver: Literal["calm", "typical", "brisk"] = Field("typical", description="driver preset of the velocity model")
     compare_routes: bool = Field(False, description="also compare the CO2 of the distance, time and co2 routes")
     full_velocity: bool = Field(False, description="return the whole 1 Hz velocity (else down-sampled to 1500 points)")
@@ -238,12 +240,17 @@ class ProblemModel(BaseModel):
 
 
 class Links(BaseModel):
+    """Related resources (paths on this server)."""
+
     model_config = ConfigDict(extra="allow")
     self: str
-    plan: str | None = None
-    route_geojson: str | None = None
-    report: str | None = None
-    job: str | None = None
+    plan: str | None = Field(None, description="the plan (a job: once it succeeded)")
+    report: str | None = Field(None, description="the HTML report")
+    route: str | None = Field(None, description="the route as GeoJSON")
+    route_geojson: str | None = Field(None, description="the same as `route` (kept for older clients)")
+    trace: str | None = Field(None, description="per-step CSV of the first strategy")
+    traces: dict[str, str] | None = Field(None, description="per-step CSV of each strategy")
+    job: str | None = Field(None, description="the job that computes (computed) the plan")
 
 
 class StrategySummary(BaseModel):
@@ -268,7 +275,8 @@ class PlanOut(BaseModel):
 
     model_config = ConfigDict(extra="allow")
     id: str
-    created_at: float = Field(description="when the plan was stored [s since the Unix epoch]")
+    created_at: str = Field(description="when the plan was stored (ISO 8601, UTC)",
+                            examples=["2026-12-14T23:40:00.000Z"], json_schema_extra={"format": "date-time"})
     links: Links
     origin: dict[str, float]
     destination: dict[str, float]
@@ -283,6 +291,30 @@ class PlanOut(BaseModel):
     attribution: str
 
 
+class PlanListItem(BaseModel):
+    """A stored plan in a listing: what was asked, and links to the rest."""
+
+    id: str
+    created_at: str = Field(description="ISO 8601, UTC", json_schema_extra={"format": "date-time"})
+    region: str | None
+    origin: dict[str, float] | None
+    destination: dict[str, float] | None
+    via: list[dict[str, float]]
+    strategies: list[str]
+    round_trips: int | None
+    distance_m: float | None
+    duration_s: float | None
+    links: Links
+
+
+class PlanList(BaseModel):
+    """One page of plans, newest first; follow `links.next` for the next page."""
+
+    items: list[PlanListItem]
+    next_cursor: str | None = Field(description="pass as `cursor` for the next page; null on the last page")
+    links: dict[str, str]
+
+
 class JobOut(BaseModel):
     """A plan computed in the background."""
 
@@ -291,8 +323,8 @@ class JobOut(BaseModel):
     status: Literal["queued", "running", "succeeded", "failed"]
     stage: str = Field(description="the planner stage running now (route, profile, velocity, strategy <name>, done)")
     progress: float = Field(ge=0, le=1, description="fraction of the stages done [-]")
-    created_at: float
-    updated_at: float
+    created_at: str = Field(description="ISO 8601, UTC", json_schema_extra={"format": "date-time"})
+    updated_at: str = Field(description="ISO 8601, UTC", json_schema_extra={"format": "date-time"})
     error: ProblemModel | None = None
     links: Links
 
@@ -380,12 +412,22 @@ class VehicleInfo(BaseModel):
     name: str
 
 
+class DemCoverage(BaseModel):
+    bounds_deg: list[float] = Field(description="the DEM's own [min_lon, min_lat, max_lon, max_lat] [deg]")
+    node_share: float = Field(description="share of the road graph's nodes with a valid elevation [-]")
+    nodes_covered: int
+    nodes_outside: int
+    nodes_void: int
+
+
 class RegionInfo(BaseModel):
     model_config = ConfigDict(extra="allow")
     name: str
-    bounds_deg: list[float] = Field(description="[min_lon, min_lat, max_lon, max_lat] [deg]")
+    bounds_deg: list[float] = Field(description="the road network's [min_lon, min_lat, max_lon, max_lat] [deg]")
     attribution: str
     has_dem: bool
+    dem: DemCoverage | None = Field(None, description="the DEM's coverage (null without a DEM)")
+    source: str = Field("bundled", description='"bundled" or "user" (phev-planner regions add)')
 
 
 class StrategyOptionInfo(BaseModel):

@@ -78,6 +78,7 @@ class PlanOptions:
     driver: str
     compare_routes: bool
     full_velocity: bool
+    allow_gaps: bool
     eco_time_slack: float | None  # None: no eco velocity; else plan it within this time slack
     strategy_options: dict[str, Any]
 
@@ -88,7 +89,8 @@ class PlanOptions:
                  grid_co2_g_per_kwh: float | None = None, co2_basis: str = "battery",
                  charger_efficiency: float | None = None, round_trips: int | None = None, use_grade: bool = True,
                  driver: str = "typical", compare_routes: bool = False, full_velocity: bool = False,
-                 eco_time_slack: float | None = None, strategy_options: dict[str, Any] | None = None, **flat_strategy_options: Any):
+                 allow_gaps: bool = False, eco_time_slack: float | None = None,
+                 strategy_options: dict[str, Any] | None = None, **flat_strategy_options: Any):
         from simcore.strategies import option_fields
 
         self.region = region
@@ -108,6 +110,7 @@ class PlanOptions:
         self.driver = driver
         self.compare_routes = compare_routes
         self.full_velocity = full_velocity
+        self.allow_gaps = allow_gaps  # a route leaving the DEM holds the nearest valid elevation
         self.eco_time_slack = eco_time_slack
         given = {**(strategy_options or {}), **flat_strategy_options}
         known = option_fields()
@@ -132,11 +135,11 @@ class PlanOptions:
         out.update(self.strategy_options)
         return out
 
-    def validate(self) -> None:
+    def validate(self, vehicle: Any = None) -> None:
+        from app.services.user_vehicles import lookup_vehicle
         from simcore.co2 import Co2BasisError, check_basis
         from simcore.problem import InvalidOptionError, soc_window
         from simcore.strategies import get_strategy, list_strategies
-        from simcore.vehicle import load_vehicle
         from simcore.velocity import DRIVER_PRESETS
 
         if self.route_cost not in ROUTE_COSTS:
@@ -161,7 +164,8 @@ class PlanOptions:
                 kwargs = self.strategy_kwargs(s)
                 if s in self.strategies or set(kwargs) & set(self.strategy_options):
                     get_strategy(s, **kwargs)
-            soc_window(load_vehicle(self.vehicle), soc_init=self.soc_init, soc_min=self.soc_min)
+            soc_window(vehicle if vehicle is not None else lookup_vehicle(self.vehicle),
+                       soc_init=self.soc_init, soc_min=self.soc_min)
             check_basis(self.co2_basis, 1.0 if self.charger_efficiency is None else self.charger_efficiency)
         except (InvalidOptionError, Co2BasisError) as exc:
             raise PlanOptionError(str(exc)) from None
@@ -215,15 +219,20 @@ def route_legs(region, points, cost: str, vehicle, grid, co2_basis: str = "batte
     return legs
 
 
-def join_profiles(region, legs, use_grade: bool) -> RoadProfile:
+def join_profiles(region, legs, use_grade: bool, allow_gaps: bool = False) -> RoadProfile:
     """Road profiles of consecutive legs as one distance-indexed :class:`gis.profile.RoadProfile`.
 
     Each later leg's first sample (the previous leg's end point) is dropped and its distances
     offset by the length so far; stops, ascent and descent are summed.
+
+    ``allow_gaps``: where the route leaves the DEM (or crosses a void longer than 100 m) the
+    nearest valid elevation is held (:func:`gis.profile.road_profile` ``on_missing="flag"``)
+    instead of failing; :func:`length_without_dem_m` says over how much of the route.
     """
     from gis.profile import RoadProfile, road_profile
 
-    parts = [road_profile(region, leg, use_grade=use_grade) for leg in legs]
+    on_missing = "flag" if allow_gaps else "error"
+    parts = [road_profile(region, leg, use_grade=use_grade, on_missing=on_missing) for leg in legs]
     if len(parts) == 1:
         return parts[0]
     arrays: dict[str, list[np.ndarray]] = {k: [] for k in PROFILE_ARRAYS}
@@ -247,6 +256,16 @@ def join_profiles(region, legs, use_grade: bool) -> RoadProfile:
         length_m=float(sum(p.length_m for p in parts)), ascent_m=float(sum(p.ascent_m for p in parts)),
         descent_m=float(sum(p.descent_m for p in parts)), attribution=parts[0].attribution,
     )
+
+
+def length_without_dem_m(prof: RoadProfile) -> float:
+    """Route length whose elevation was held because it lies outside the DEM [m]: a segment
+    counts in full when both its ends lie outside, half when one does."""
+    from gis.profile import FLAG_OUTSIDE_DEM
+
+    outside = (np.asarray(prof.elevation_flags) == FLAG_OUTSIDE_DEM).astype(float)
+    ds = np.diff(np.asarray(prof.distance_m, dtype=float))
+    return float(np.sum(ds * 0.5 * (outside[:-1] + outside[1:]))) if ds.size else 0.0
 
 
 def _route_json(legs, region_name: str, attribution: str) -> dict[str, Any]:
@@ -407,6 +426,7 @@ class Plan:
 
     def to_dict(self) -> dict[str, Any]:
         """The JSON-ready plan (the HTTP and ``--json`` shape; NaN/inf become null)."""
+        from app.services.traces import encode_trace
         from simcore.units import M_PER_MI
 
         cycle, prof, opts = self.cycle, self.profile, self.options
@@ -423,6 +443,7 @@ class Plan:
                 "grade_source": prof.grade_source,
                 "ascent_m": float(prof.ascent_m),
                 "descent_m": float(prof.descent_m),
+                "length_without_dem_m": round(length_without_dem_m(prof), 1),
                 "distance_m": _f(prof.distance_m[pidx], 1),
                 "elevation_m": _f(prof.elevation_m[pidx], 2),
                 "grade": _f(prof.grade[pidx], 5),
@@ -448,7 +469,10 @@ class Plan:
             "timings_s": dict(self.timings_s),
             "attribution": self.attribution,
         }
-        return _clean(plan_json)
+        out = _clean(plan_json)
+        # per-step series for trace.csv (not in the plan's JSON body; app.services.traces)
+        out["traces"] = {name: encode_trace(res) for name, res in self.results.items()}
+        return out
 
 
 def plan(
@@ -456,6 +480,8 @@ def plan(
     destination: tuple[float, float],
     options: PlanOptions | None = None,
     progress: Progress | None = None,
+    vehicle: Any = None,
+    region: Any = None,
 ) -> Plan:
     """Compute a trip plan (see module docstring for the stages); ``.to_dict()`` for JSON.
 
@@ -465,15 +491,20 @@ def plan(
     options : PlanOptions
     progress : callable(stage, fraction), optional
         Called as each stage starts (fraction of the stages done, 0-1).
+    vehicle : simcore.vehicle.Vehicle, optional
+        Use this vehicle (e.g. loaded from a TOML file) instead of looking up ``options.vehicle``.
+    region : gis.regions.Region, optional
+        Use this region (e.g. from :func:`gis.regions.region_from_paths`) instead of looking up
+        ``options.region``.
     """
+    from app.services.user_vehicles import lookup_vehicle
     from gis.regions import load_region
     from simcore.cycle_stats import cycle_statistics
     from simcore.problem import TripProblem
     from simcore.strategies import get_strategy
-    from simcore.vehicle import load_vehicle
 
     opts = options or PlanOptions()
-    opts.validate()
+    opts.validate(vehicle)
     report = progress or (lambda stage, frac: None)
     n_stages = 3 + len(opts.strategies) + (opts.eco_time_slack is not None)
     timings: dict[str, float] = {}
@@ -481,8 +512,10 @@ def plan(
 
     report("route", 0.0)
     t = time.perf_counter()
-    region = load_region(opts.region)
-    vehicle = load_vehicle(opts.vehicle)
+    if region is None:
+        region = load_region(opts.region)
+    if vehicle is None:
+        vehicle = lookup_vehicle(opts.vehicle)
     points = [tuple(origin), *[tuple(p) for p in opts.via], tuple(destination)]
     legs = route_legs(region, points, opts.route_cost, vehicle, opts.grid_co2_g_per_kwh, opts.co2_basis,
                       opts.charger_efficiency)
@@ -490,7 +523,7 @@ def plan(
 
     report("profile", 1 / n_stages)
     t = time.perf_counter()
-    prof = join_profiles(region, legs, opts.use_grade)
+    prof = join_profiles(region, legs, opts.use_grade, opts.allow_gaps)
     timings["profile"] = time.perf_counter() - t
 
     report("velocity", 2 / n_stages)
@@ -561,7 +594,7 @@ def compare_routes(region, vehicle, points, opts: PlanOptions) -> list[dict[str,
     for cost in ROUTE_COSTS:
         legs = route_legs(region, points, cost, vehicle, opts.grid_co2_g_per_kwh, opts.co2_basis,
                           opts.charger_efficiency)
-        prof = join_profiles(region, legs, opts.use_grade)
+        prof = join_profiles(region, legs, opts.use_grade, opts.allow_gaps)
         cycle = cycle_from_profile(prof, opts, name=f"{cost} route")
         problem = TripProblem.create(cycle, vehicle, soc_init=opts.soc_init, soc_min=opts.soc_min,
                                      grid_co2_g_per_kwh=opts.grid_co2_g_per_kwh, co2_basis=opts.co2_basis,

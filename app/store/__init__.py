@@ -32,7 +32,9 @@ from typing import Any
 from sqlalchemy import (
     Connection,
     Engine,
+    Float,
     and_,
+    cast,
     create_engine,
     delete,
     event,
@@ -44,7 +46,7 @@ from sqlalchemy import (
 )
 from sqlalchemy.exc import SQLAlchemyError
 
-from app.store.tables import jobs, metadata, plans, revisions
+from app.store.tables import jobs, metadata, plans, revisions, vehicles
 
 __all__ = ["Store", "StoreError", "interrupted_problem", "new_id", "metadata"]
 
@@ -172,6 +174,35 @@ class Store:
             row = db.execute(select(plans.c.created_at, plans.c.plan_json).where(plans.c.id == plan_id)).first()
         return None if row is None else (row.created_at, json.loads(row.plan_json))
 
+    def _json_value(self, column, *path: str):
+        """One value inside a JSON text column, in SQL: SQLite ``json_extract``, PostgreSQL
+        ``#>>`` on the text cast to ``jsonb``."""
+        if self.dialect == "postgresql":
+            from sqlalchemy.dialects.postgresql import JSONB
+
+            return cast(column, JSONB)[path].astext
+        return func.json_extract(column, "$." + ".".join(path))
+
+    def list_plans(self, limit: int, before: tuple[float, str] | None = None,
+                   region: str | None = None) -> list[dict[str, Any]]:
+        """Plans newest first (``created_at``, then ``id``, descending), at most ``limit``,
+        strictly after the ``before`` = ``(created_at, id)`` position (keyset paging), of one
+        region or all. Each item: id, created_at, the request, and the trip's distance and
+        duration (read from the stored plan by the database's JSON functions)."""
+        query = select(plans.c.id, plans.c.created_at, plans.c.request_json,
+                       cast(self._json_value(plans.c.plan_json, "trip", "distance_m"), Float).label("distance_m"),
+                       cast(self._json_value(plans.c.plan_json, "trip", "duration_s"), Float).label("duration_s"))
+        if before is not None:
+            query = query.where(or_(plans.c.created_at < before[0],
+                                    and_(plans.c.created_at == before[0], plans.c.id < before[1])))
+        if region is not None:
+            query = query.where(self._json_value(plans.c.request_json, "region") == region)
+        query = query.order_by(plans.c.created_at.desc(), plans.c.id.desc()).limit(int(limit))
+        with self._tx() as db:
+            rows = db.execute(query).all()
+        return [{"id": r.id, "created_at": r.created_at, "request": json.loads(r.request_json),
+                 "distance_m": r.distance_m, "duration_s": r.duration_s} for r in rows]
+
     def count_plans(self) -> int:
         with self._tx() as db:
             return int(db.execute(select(func.count()).select_from(plans)).scalar_one())
@@ -193,6 +224,38 @@ class Store:
             db.execute(delete(jobs).where(jobs.c.updated_at < created_before, jobs.c.status.notin_(UNFINISHED)))
         return int(n)
 
+    # ---- vehicles (user vehicle documents, POST /v1/vehicles) --------------------------
+    def save_vehicle(self, vehicle_id: str, document: dict[str, Any], summary: dict[str, Any]) -> float:
+        now = time.time()
+        with self._tx() as db:
+            db.execute(vehicles.insert().values(id=vehicle_id, created_at=now, name=str(document.get("name", ""))[:200],
+                                                document_json=json.dumps(document), summary_json=json.dumps(summary)))
+        return now
+
+    def get_vehicle(self, vehicle_id: str) -> tuple[float, dict[str, Any]] | None:
+        """(created_at, document) of a stored vehicle, or None."""
+        with self._tx() as db:
+            row = db.execute(select(vehicles.c.created_at, vehicles.c.document_json)
+                             .where(vehicles.c.id == vehicle_id)).first()
+        return None if row is None else (row.created_at, json.loads(row.document_json))
+
+    def list_vehicles(self) -> list[dict[str, Any]]:
+        """Summaries of the stored vehicles, oldest first."""
+        with self._tx() as db:
+            rows = db.execute(select(vehicles.c.summary_json).order_by(vehicles.c.created_at, vehicles.c.id)).all()
+        return [json.loads(r.summary_json) for r in rows]
+
+    def vehicle_ids(self) -> list[str]:
+        with self._tx() as db:
+            return [r.id for r in db.execute(select(vehicles.c.id).order_by(vehicles.c.created_at, vehicles.c.id))]
+
+    def count_vehicles(self) -> int:
+        with self._tx() as db:
+            return int(db.execute(select(func.count()).select_from(vehicles)).scalar_one())
+
+    def delete_vehicle(self, vehicle_id: str) -> bool:
+        with self._tx() as db:
+            return db.execute(delete(vehicles).where(vehicles.c.id == vehicle_id)).rowcount > 0
     # ---- revisions (re-plans from the vehicle's progress) --------------------------------
     def add_revision(self, plan_id: str, request: dict[str, Any], revision: dict[str, Any]) -> tuple[int, float]:
         """Store the next revision of a plan; returns its number (1, 2, ...) and time. Two
@@ -283,7 +346,7 @@ class Store:
         if row is None:
             return None
         job = dict(row)
-        job.pop("request_json")
+        job["request"] = json.loads(job.pop("request_json"))
         err = job.pop("error_json")
         job["error"] = json.loads(err) if err else None
         return job
