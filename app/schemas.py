@@ -73,7 +73,8 @@ def _strategy_option_fields() -> dict[str, Any]:
 
     out: dict[str, Any] = {}
     for name, f in option_fields().items():
-        bounds = {b: getattr(m, b) for m in f.field.metadata for b in ("ge", "gt", "le", "lt") if hasattr(m, b)}
+        bounds = {b: getattr(m, b) for m in f.field.metadata for b in ("ge", "gt", "le", "lt", "max_length")
+                  if hasattr(m, b)}
         text = f.help()
         if name == "soc_points":
             text += ". soc_points x steps must stay within the DP memory budget"
@@ -82,8 +83,9 @@ def _strategy_option_fields() -> dict[str, Any]:
         kw: dict[str, Any] = dict(bounds, description=text)
         if f.type is float:
             kw["allow_inf_nan"] = False
+        annotation: Any = f.field.annotation
         # strict JSON types: "2" or true is not a number here
-        out[name] = (Annotated[f.type, StrictType()] | None, Field(None, **kw))
+        out[name] = (Annotated[annotation, StrictType()] | None, Field(None, **kw))
     return out
 
 
@@ -107,6 +109,12 @@ class StrategyOptions(_StrategyOptionFields):
         """A strategy option's value (None: not given); the fields are generated, so mypy
         does not see them as attributes."""
         return getattr(self, name, None)
+    co2_basis: Literal["battery", "wall"] = Field(
+        "battery", description="what the grid CO2 prices: the battery energy spent (battery, the thesis's "
+        "definition, section 3.3) or the wall energy through the charger (wall, with charger_efficiency)")
+    charger_efficiency: SFloat | None = Field(None, gt=0, le=1, allow_inf_nan=False,
+                                              description="charger efficiency of the wall basis [-] "
+                                              "(default the vehicle's: 0.86, FASTSim's default)")
 
     @field_validator("strategies", check_fields=False)
     @classmethod

@@ -12,9 +12,12 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from gis.profile import RoadProfile
 
 #: Default and largest time slack [-] (1.0: up to twice the predicted drive time).
 DEFAULT_TIME_SLACK = 0.0
@@ -22,22 +25,22 @@ MAX_TIME_SLACK = 1.0
 CHART_POINTS = 1500
 
 
-def trip_eco_road(prof: dict[str, Any], driver: str, seed: int | None, round_trips: int | None):
+def trip_eco_road(prof: RoadProfile, driver: str, seed: int | None, round_trips: int | None):
     """The eco DP's road for the whole trip (one way, or out and back ``round_trips`` times)."""
     from simcore.eco_velocity import eco_road
 
-    road = eco_road(prof["distance_m"], prof["speed_limit_mps"], stop_distance_m=prof["stop_distance_m"],
-                    stop_kind=prof["stop_kind"], curvature_1_m=prof["curvature_1_m"], grade=prof["grade"],
-                    turn_angle_deg=prof["turn_angle_deg"], driver=driver, seed=seed)
+    road = eco_road(prof.distance_m, prof.speed_limit_mps, stop_distance_m=prof.stop_distance_m,
+                    stop_kind=prof.stop_kind, curvature_1_m=prof.curvature_1_m, grade=prof.grade,
+                    turn_angle_deg=prof.turn_angle_deg, driver=driver, seed=seed)
     if round_trips:
         road = road.round_trip().repeat(round_trips)
     return road
 
 
-def trip_speed_limit(prof: dict[str, Any], round_trips: int | None) -> tuple[np.ndarray, np.ndarray]:
+def trip_speed_limit(prof: RoadProfile, round_trips: int | None) -> tuple[np.ndarray, np.ndarray]:
     """Posted limit against trip distance (mirrored and repeated for round trips)."""
-    d = np.asarray(prof["distance_m"], dtype=float)
-    lim = np.asarray(prof["speed_limit_mps"], dtype=float)
+    d = np.asarray(prof.distance_m, dtype=float)
+    lim = np.asarray(prof.speed_limit_mps, dtype=float)
     if round_trips:
         length = d[-1]
         d = np.concatenate((d, 2 * length - d[-2::-1]))
@@ -57,7 +60,7 @@ def _f(x: Any, digits: int = 3) -> list[float]:
     return [round(float(v), digits) for v in np.asarray(x)]
 
 
-def eco_section(prof: dict[str, Any], *, cycle, problem, vehicle, time_slack: float, driver: str,
+def eco_section(prof: RoadProfile, *, cycle, problem, vehicle, time_slack: float, driver: str,
                 seed: int | None, round_trips: int | None, strategies: list[str],
                 run_strategy: Callable[[str, Any], Any], predicted: dict[str, Any],
                 problem_kw: dict[str, Any]) -> dict[str, Any]:
@@ -81,6 +84,7 @@ def eco_section(prof: dict[str, Any], *, cycle, problem, vehicle, time_slack: fl
     timings["eco_velocity"] = time.perf_counter() - t
     eco_problem = TripProblem.create(eco.cycle, vehicle, soc_init=problem.soc_init, soc_min=problem.soc_min,
                                      soc_max=problem.soc_max, grid_co2_g_per_kwh=problem.grid_co2_g_per_kwh,
+                                     co2_basis=problem.co2_basis, charger_efficiency=problem.charger_efficiency,
                                      **problem_kw)
     results: dict[str, Any] = {}
     saved: dict[str, Any] = {}

@@ -151,7 +151,7 @@ def run_plan(store_target: str, job_id: str, request: dict[str, Any], options: d
         progress("started", 0.0)
         origin = (request["origin"]["lat_deg"], request["origin"]["lon_deg"])
         dest = (request["destination"]["lat_deg"], request["destination"]["lon_deg"])
-        p = plan(origin, dest, PlanOptions(**options), progress=progress)
+        p = plan(origin, dest, PlanOptions(**options), progress=progress).to_dict()
         stored = store.finish_job(job_id, request, p, attempt)
         return {"ok": True, "plan": p, "stale": not stored}
     except BaseException as exc:  # noqa: BLE001 -- reported, never raised across the pool

@@ -107,12 +107,14 @@ def plan_context(plan_id: str, plan: dict[str, Any], created_at: float = 0.0) ->
     vehicle = lookup_vehicle(opts.vehicle)  # bundled or stored (POST /v1/vehicles)
     origin = (plan["origin"]["lat_deg"], plan["origin"]["lon_deg"])
     dest = (plan["destination"]["lat_deg"], plan["destination"]["lon_deg"])
-    legs = route_legs(region, [origin, *opts.via, dest], opts.route_cost, vehicle, opts.grid_co2_g_per_kwh)
+    legs = route_legs(region, [origin, *opts.via, dest], opts.route_cost, vehicle, opts.grid_co2_g_per_kwh,
+                      opts.co2_basis, opts.charger_efficiency)
     prof = join_profiles(region, legs, opts.use_grade, opts.allow_gaps)
     cycle = cycle_from_profile(prof, opts, name=f"{region.name} route")
-    problem_kw = {} if opts.control_step_w is None else {"control_step_w": opts.control_step_w}
     problem = TripProblem.create(cycle, vehicle, soc_init=opts.soc_init, soc_min=opts.soc_min,
-                                 grid_co2_g_per_kwh=opts.grid_co2_g_per_kwh, **problem_kw)
+                                 grid_co2_g_per_kwh=opts.grid_co2_g_per_kwh, co2_basis=opts.co2_basis,
+                                 charger_efficiency=opts.charger_efficiency,
+                                 control_step_w=1000.0 if opts.control_step_w is None else opts.control_step_w)
     road = trip_eco_road(prof, opts.driver, opts.seed, opts.round_trips)
     slack = float((plan.get("eco") or {}).get("time_slack") or o.get("eco_time_slack") or 0.0)
     budget = float(cycle.duration_s) * (1.0 + slack)
@@ -121,7 +123,7 @@ def plan_context(plan_id: str, plan: dict[str, Any], created_at: float = 0.0) ->
                        driver=opts.driver, soc_min=problem.soc_min, soc_max=problem.soc_max, if_infeasible="fastest")
     lon, lat = _trip_polyline(legs, opts.round_trips)
     ctx = PlanContext(region=region, vehicle=vehicle, opts=opts, legs=legs, lon_deg=lon, lat_deg=lat,
-                      poly_m=polyline_cumulative_m(lon, lat), leg_length_m=float(prof["distance_m"][-1]),
+                      poly_m=polyline_cumulative_m(lon, lat), leg_length_m=float(prof.distance_m[-1]),
                       road=road, cycle=cycle, problem=problem, eco=eco, time_slack=slack, time_budget_s=budget)
     _CONTEXTS[key] = ctx
     while len(_CONTEXTS) > _CACHE_SIZE:
@@ -291,7 +293,8 @@ def _rerouted(ctx: PlanContext, lat_deg: float, lon_deg: float, d_poly: float, s
         road, cycle = new_road, new_cycle
     pr = TripProblem.create(cycle, ctx.vehicle, soc_init=max(min(soc, ctx.problem.soc_max), ctx.problem.soc_min + 1e-6),
                             soc_min=ctx.problem.soc_min, soc_max=ctx.problem.soc_max,
-                            grid_co2_g_per_kwh=ctx.problem.grid_co2_g_per_kwh)
+                            grid_co2_g_per_kwh=ctx.problem.grid_co2_g_per_kwh, co2_basis=ctx.problem.co2_basis,
+                            charger_efficiency=ctx.problem.charger_efficiency)
     t = time.perf_counter()
     cd = charge_depletion_factor(pr, soc_now=soc, tolerance=0.005)
     timings["equivalence_factor"] = time.perf_counter() - t

@@ -36,7 +36,7 @@ def _check_eco(p, slack):
 def test_315_north_eco_saves_co2_for_every_strategy():
     opts = PlanOptions(region=T["region"], via=list(T["via"]), round_trips=T["round_trips"], strategies=STRATEGIES,
                        eco_time_slack=0.05)
-    p = plan(T["origin"], T["destination"], opts)
+    p = plan(T["origin"], T["destination"], opts).to_dict()
     eco = _check_eco(p, 0.05)
     assert not eco["within_all_electric_range"]
     # the stops the eco profile makes are the predictor's: 4 round trips of the same road
@@ -46,14 +46,14 @@ def test_315_north_eco_saves_co2_for_every_strategy():
 @pytest.mark.slow
 def test_portland_council_crest_eco_saves_co2_for_every_strategy():
     opts = PlanOptions(region="portland", strategies=STRATEGIES, eco_time_slack=0.05)
-    p = plan((45.5189, -122.6780), (45.4986, -122.7083), opts)
+    p = plan((45.5189, -122.6780), (45.4986, -122.7083), opts).to_dict()
     _check_eco(p, 0.05)
     assert p["elevation"]["ascent_m"] > 200  # the climb is there
 
 
 def test_slack_zero_never_overruns_silently():
     opts = PlanOptions(region="columbus", strategies=["aecms"], eco_time_slack=0.0)
-    p = plan((39.9981, -83.0400), (40.0309, -83.0291), opts)
+    p = plan((39.9981, -83.0400), (40.0309, -83.0291), opts).to_dict()
     eco = p["eco"]
     if eco["time_budget_met"]:
         assert eco["trip_time_s"] <= eco["time_budget_s"]
