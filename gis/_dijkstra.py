@@ -1,8 +1,12 @@
-"""Uniform-cost search (Dijkstra) on CSR arrays, compiled with numba.
+"""Searches on CSR arrays, compiled with numba (imported only by code that runs them).
 
-A binary heap with lazy deletion; several sources with initial costs and several targets with
-an extra cost each; the search stops as soon as the cheapest unsettled node costs at least
-the best complete path found, so a query settles only the nodes nearer than the target.
+* :func:`dijkstra_to_targets`: node-based uniform-cost search (the plain baseline);
+* :func:`astar_states`: A* with landmarks over the turn-expanded graph (what
+  :func:`gis.routing.route` runs once compiled, see :mod:`gis.search`);
+* :func:`sssp`: one-to-all distances (landmark preprocessing).
+
+All use a binary heap with lazy deletion and stop as soon as the cheapest unsettled entry
+costs at least the best complete path found.
 """
 
 from __future__ import annotations
@@ -110,3 +114,151 @@ def warm_up() -> None:
     dijkstra_to_targets(indptr, np.array([1], dtype=np.int32), np.array([1.0]),
                         np.array([0], dtype=np.int64), np.array([0.0]),
                         np.array([1], dtype=np.int64), np.array([0.0]))
+
+
+@njit(cache=True, nogil=True)
+def _potential(u_node, tgt_nodes, lm_from, lm_to, active):
+    """ALT lower bound [cost] from node ``u_node`` to the nearest of ``tgt_nodes``."""
+    best = np.inf
+    for j in range(tgt_nodes.shape[0]):
+        t = tgt_nodes[j]
+        p = 0.0
+        for i in range(active.shape[0]):
+            lm = active[i]
+            a = lm_from[lm, t] - lm_from[lm, u_node]
+            b = lm_to[lm, u_node] - lm_to[lm, t]
+            if a > p:
+                p = a
+            if b > p:
+                p = b
+        if p < best:
+            best = p
+    return best
+
+
+@njit(cache=True, nogil=True)
+def astar_states(turn_indptr, turn_to, arc_cost, state_node, src_state, src_cost, tgt_state,
+                 tgt_off, tgt_nodes, lm_from, lm_to, active, dist, pred, stamp, closed, tidx,
+                 pot, potstamp, hk, hv, gen):
+    """A* with landmark potentials (ALT) over the states of the turn-expanded graph.
+
+    ``dist[s]`` is the cost at the *end* of state ``s``'s edge. A source ``src_state[k]``
+    starts at ``src_cost[k]``; reaching target ``tgt_state[k]`` costs its ``dist`` minus
+    ``tgt_off[k]`` (the unused rest of its edge), checked on every arc into it, so that a
+    route may also end on an edge it started on. The work arrays (``dist`` ... ``hv``) are
+    reused between queries: an entry is valid only where its stamp equals ``gen``.
+    With ``active`` empty the potential is 0 and this is Dijkstra's search.
+
+    Returns ``(best cost, target index, path states)``; target index -1 if none is reached.
+    """
+    for k in range(tgt_state.shape[0]):
+        tidx[tgt_state[k]] = k
+    size = 0
+    use_lm = active.shape[0] > 0
+    for k in range(src_state.shape[0]):
+        s = src_state[k]
+        if stamp[s] != gen or src_cost[k] < dist[s]:
+            stamp[s] = gen
+            dist[s] = src_cost[k]
+            pred[s] = -1
+            node = state_node[s]
+            p = 0.0
+            if use_lm:
+                if potstamp[node] != gen:
+                    potstamp[node] = gen
+                    pot[node] = _potential(node, tgt_nodes, lm_from, lm_to, active)
+                p = pot[node]
+            size = _push(hk, hv, size, src_cost[k] + p, s)
+    best = np.inf
+    best_k = -1
+    best_pred = -1
+    while size > 0:
+        key, u, size = _pop(hk, hv, size)
+        if closed[u] == gen:
+            continue
+        if key >= best:
+            break
+        closed[u] = gen
+        d = dist[u]
+        for a in range(turn_indptr[u], turn_indptr[u + 1]):
+            v = turn_to[a]
+            nd = d + arc_cost[a]
+            if _is_target(v, tgt_state, tidx):
+                k = tidx[v]
+                cand = nd - tgt_off[k]
+                if cand < best:
+                    best = cand
+                    best_k = k
+                    best_pred = u
+            if closed[v] == gen:
+                continue
+            if stamp[v] != gen or nd < dist[v]:
+                stamp[v] = gen
+                dist[v] = nd
+                pred[v] = u
+                p = 0.0
+                if use_lm:
+                    node = state_node[v]
+                    if potstamp[node] != gen:
+                        potstamp[node] = gen
+                        pot[node] = _potential(node, tgt_nodes, lm_from, lm_to, active)
+                    p = pot[node]
+                size = _push(hk, hv, size, nd + p, v)
+    if best_k < 0:
+        return best, best_k, np.zeros(0, dtype=np.int64)
+    n_path = 1
+    s = best_pred
+    while s >= 0:
+        n_path += 1
+        s = pred[s]
+    path = np.empty(n_path, dtype=np.int64)
+    path[n_path - 1] = tgt_state[best_k]
+    s = best_pred
+    i = n_path - 2
+    while s >= 0:
+        path[i] = s
+        s = pred[s]
+        i -= 1
+    return best, best_k, path
+
+
+@njit(cache=True, nogil=True)
+def _is_target(v, tgt_state, tidx):
+    k = tidx[v]
+    return 0 <= k < tgt_state.shape[0] and tgt_state[k] == v
+
+
+@njit(cache=True, nogil=True)
+def sssp(indptr, edge_v, cost, source):
+    """Cost [cost unit] of the cheapest path from ``source`` to every node (inf if none)."""
+    n = indptr.shape[0] - 1
+    dist = np.full(n, np.inf)
+    done = np.zeros(n, dtype=np.bool_)
+    hk = np.empty(edge_v.shape[0] + 1)
+    hv = np.empty(edge_v.shape[0] + 1, dtype=np.int64)
+    dist[source] = 0.0
+    size = _push(hk, hv, 0, 0.0, source)
+    while size > 0:
+        d, u, size = _pop(hk, hv, size)
+        if done[u]:
+            continue
+        done[u] = True
+        for e in range(indptr[u], indptr[u + 1]):
+            v = edge_v[e]
+            nd = d + cost[e]
+            if nd < dist[v]:
+                dist[v] = nd
+                size = _push(hk, hv, size, nd, v)
+    return dist
+
+
+def warm_up_states() -> None:
+    """Compile the state search (cached beside the source after the first process)."""
+    z = np.zeros(1)
+    zi = np.zeros(1, dtype=np.int64)
+    astar_states(np.array([0, 0], dtype=np.int64), np.zeros(0, dtype=np.int32), np.zeros(0),
+                 np.zeros(1, dtype=np.int32), zi, z, zi, z, zi, np.zeros((1, 1)),
+                 np.zeros((1, 1)), np.zeros(0, dtype=np.int64), z.copy(), zi.copy(),
+                 np.zeros(1, dtype=np.int32), np.zeros(1, dtype=np.int32),
+                 np.zeros(1, dtype=np.int64), z.copy(), np.zeros(1, dtype=np.int32), z.copy(),
+                 zi.copy(), 1)

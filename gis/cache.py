@@ -13,6 +13,8 @@ import os
 import tempfile
 from pathlib import Path
 
+import numpy as np
+
 from gis.graph import FORMAT_VERSION, RoadGraph
 
 ENV_CACHE_DIR = "PHEV_CACHE_DIR"
@@ -35,6 +37,44 @@ def file_sha256(path: str | Path) -> str:
 
 def graph_cache_path(sha256: str, country: str | None) -> Path:
     return cache_dir() / "graphs" / f"{sha256}-{(country or 'xx').lower()}-v{FORMAT_VERSION}.npz"
+
+
+def landmarks_cache_path(graph, metric_key: str) -> Path:
+    """Where the landmark distances of ``metric_key`` for ``graph`` are cached."""
+    name = f"{graph.source_sha256}-{(graph.country or 'xx').lower()}-v{FORMAT_VERSION}"
+    return cache_dir() / "graphs" / f"{name}-landmarks-{metric_key}.npz"
+
+
+def load_landmarks(graph, metric_key: str):
+    """Cached :class:`gis.search.Landmarks` of a metric, or ``None``."""
+    from gis.search import Landmarks
+
+    if not graph.source_sha256:
+        return None
+    path = landmarks_cache_path(graph, metric_key)
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            lm = Landmarks(data["nodes"], data["dist_from"], data["dist_to"])
+    except (OSError, KeyError, ValueError):
+        return None
+    if lm.dist_from.shape != (lm.nodes.shape[0], graph.n_nodes):
+        return None
+    return lm
+
+
+def save_landmarks(graph, metric_key: str, lm) -> None:
+    """Cache landmark distances (atomic rename; a read-only cache is not an error)."""
+    if not graph.source_sha256:
+        return
+    target = landmarks_cache_path(graph, metric_key)
+    try:
+        target.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=target.parent, suffix=".npz.tmp")
+        with os.fdopen(fd, "wb") as fh:
+            np.savez(fh, nodes=lm.nodes, dist_from=lm.dist_from, dist_to=lm.dist_to)
+        os.replace(tmp, target)
+    except OSError:
+        pass
 
 
 def load_or_build_graph(osm_path: str | Path, country: str | None = None,

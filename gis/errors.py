@@ -49,3 +49,11 @@ class DemCoverageError(GisError, ValueError):
 
 class BadCostError(GisError, ValueError):
     """An unknown cost name or a malformed per-edge cost array."""
+
+
+class DisconnectedRoadError(SnapDistanceError):
+    """A point lies on a road that is not connected to the region's road network."""
+
+
+class SameEndpointsError(GisError, ValueError):
+    """Origin and destination are the same point of the road network."""

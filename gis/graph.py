@@ -29,14 +29,18 @@ NODE_STOP = 2
 NODE_GIVE_WAY = 4
 NODE_CROSSING = 8
 
-FORMAT_VERSION = 3
+#: Version of the ``.npz`` layout; bump it whenever arrays are added or change meaning, so
+#: that old caches are rebuilt (4: turn table, end-only and through edges, fragments).
+FORMAT_VERSION = 4
 
 _ARRAY_FIELDS = (
     "node_osm_id", "node_lon_deg", "node_lat_deg", "node_flags", "indptr",
     "edge_u", "edge_v", "edge_length_m", "edge_speed_limit_mps", "edge_speed_tagged",
     "edge_highway", "edge_name", "edge_ref", "edge_lanes", "edge_bridge", "edge_tunnel",
     "edge_oneway", "edge_way_id", "edge_twin", "geom_offsets", "geom_lon_deg", "geom_lat_deg",
-    "strings",
+    "strings", "edge_end_only", "edge_through", "state_edge", "turn_indptr", "turn_to",
+    "turn_angle_deg", "frag_geom_offsets", "frag_lon_deg", "frag_lat_deg", "frag_way_id",
+    "frag_name", "frag_piece_size", "restriction_counts",
 )
 
 
@@ -62,6 +66,18 @@ class RoadGraph:
     edge_twin : int32 (m,)  the edge over the same geometry in the other direction, or -1.
     geom_offsets : int64 (m+1,); geom_lon_deg, geom_lat_deg : float64  edge polylines.
     strings : str array  the string table of names and refs.
+    edge_end_only : bool (m,)  driveway, parking aisle or destination-only road
+        (:func:`gis.car_profile.is_end_only`).
+    edge_through : bool (m,)  part of the through network (:mod:`gis.turns`, rule 4).
+    state_edge : int32 (S,)  edge of each state of the turn-expanded graph; states ``0..m-1``
+        are the edges themselves, then via states and destination copies (:mod:`gis.turns`).
+    turn_indptr : int64 (S+1,); turn_to : int32 (A,)  CSR arcs between states (allowed turns).
+    turn_angle_deg : float32 (A,)  [deg] heading change of each turn, left positive.
+    frag_* : roads left out because they are not strongly connected to the rest (one entry
+        per road piece): ``frag_geom_offsets`` (int64, k+1), ``frag_lon_deg``/``frag_lat_deg``
+        polylines, ``frag_way_id`` (OSM way), ``frag_name`` (index into ``strings``),
+        ``frag_piece_size`` (number of road pieces in its connected fragment).
+    restriction_counts : int64 (3,)  turn restrictions read, applied, not applicable.
     source_sha256 : str  checksum of the OSM file the graph was built from.
     country : str  ISO code used for speed defaults ("" if none).
     nodes_dropped : int  nodes outside the largest strongly connected component.
@@ -90,10 +106,57 @@ class RoadGraph:
     geom_lon_deg: np.ndarray
     geom_lat_deg: np.ndarray
     strings: np.ndarray
+    edge_end_only: np.ndarray = None  # type: ignore[assignment]  # filled in __post_init__
+    edge_through: np.ndarray = None  # type: ignore[assignment]  # filled in __post_init__
+    state_edge: np.ndarray = None  # type: ignore[assignment]  # filled in __post_init__
+    turn_indptr: np.ndarray = None  # type: ignore[assignment]  # filled in __post_init__
+    turn_to: np.ndarray = None  # type: ignore[assignment]  # filled in __post_init__
+    turn_angle_deg: np.ndarray = None  # type: ignore[assignment]  # filled in __post_init__
+    frag_geom_offsets: np.ndarray = None  # type: ignore[assignment]  # filled in __post_init__
+    frag_lon_deg: np.ndarray = None  # type: ignore[assignment]  # filled in __post_init__
+    frag_lat_deg: np.ndarray = None  # type: ignore[assignment]  # filled in __post_init__
+    frag_way_id: np.ndarray = None  # type: ignore[assignment]  # filled in __post_init__
+    frag_name: np.ndarray = None  # type: ignore[assignment]  # filled in __post_init__
+    frag_piece_size: np.ndarray = None  # type: ignore[assignment]  # filled in __post_init__
+    restriction_counts: np.ndarray = None  # type: ignore[assignment]  # filled in __post_init__
     source_sha256: str = ""
     country: str = ""
     nodes_dropped: int = 0
     _lazy: dict = field(default_factory=dict, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        """Fill the optional arrays of a hand-built graph: no end-only roads, no fragments,
+        the turn table without restrictions."""
+        def put(name, value):
+            if getattr(self, name) is None:
+                object.__setattr__(self, name, value)
+        m = self.n_edges
+        put("edge_end_only", np.zeros(m, dtype=bool))
+        for name, dt in (("frag_lon_deg", np.float64), ("frag_lat_deg", np.float64),
+                         ("frag_way_id", np.int64), ("frag_name", np.int32),
+                         ("frag_piece_size", np.int32)):
+            put(name, np.zeros(0, dtype=dt))
+        put("frag_geom_offsets", np.zeros(1, dtype=np.int64))
+        put("restriction_counts", np.zeros(3, dtype=np.int64))
+        if self.state_edge is None:
+            from gis.turns import build_turns
+
+            t = build_turns(self, ())
+            for name in ("state_edge", "turn_indptr", "turn_to", "turn_angle_deg",
+                         "edge_through"):
+                put(name, getattr(t, name))
+
+    @property
+    def n_states(self) -> int:
+        return int(self.state_edge.shape[0])
+
+    @property
+    def n_turns(self) -> int:
+        return int(self.turn_to.shape[0])
+
+    @property
+    def n_fragments(self) -> int:
+        return int(self.frag_way_id.shape[0])
 
     # -- sizes -------------------------------------------------------------------------
     @property
@@ -183,7 +246,7 @@ class RoadGraph:
     # -- persistence -------------------------------------------------------------------
     def save_npz(self, path: str | Path) -> None:
         """Write the arrays to ``path`` (uncompressed ``.npz``; loads without pickle)."""
-        arrays = {name: getattr(self, name) for name in _ARRAY_FIELDS}
+        arrays = {name: np.asarray(getattr(self, name)) for name in _ARRAY_FIELDS}
         meta = np.array([str(FORMAT_VERSION), self.source_sha256, self.country,
                          str(self.nodes_dropped)])
         with open(path, "wb") as fh:

@@ -1,250 +1,48 @@
 """OpenStreetMap file (``.osm.pbf``, ``.osm``, ``.osm.gz``) → drivable :class:`RoadGraph`.
 
-The reader keeps the ways a private car may drive (``highway`` in :data:`DRIVABLE_HIGHWAYS`,
-not ``area=yes``, access not ``no``/``private``/..., see :func:`is_drivable`), splits them at
-intersections, way ends, gaps of missing nodes and tagged nodes (signals, stop signs,
-give-ways, crossings), and keeps the largest strongly connected component for routing.
-
-Defaults (all stated here and used unless a tag says otherwise):
-
-* speed limit where ``maxspeed`` is missing: :data:`DEFAULT_SPEED_MPH_US` for US regions,
-  :data:`DEFAULT_SPEED_KMH` elsewhere (per road class);
-* ``maxspeed=none`` (no limit): 130 km/h, the German advisory speed (Richtgeschwindigkeit);
-* ``maxspeed=walk``: 7 km/h; ``signals``/``variable``: the class default;
-* several values (``"50;30"``): the smallest;
-* implied one-way: ``highway=motorway``, ``motorway_link``, ``junction=roundabout|circular``;
-  ``oneway=reversible|alternating`` ways are left out (their direction changes with time).
-
-References
-----------
-.. [1] OpenStreetMap wiki, "Key:maxspeed", https://wiki.openstreetmap.org/wiki/Key:maxspeed
-.. [2] OpenStreetMap wiki, "Default speed limits",
-       https://wiki.openstreetmap.org/wiki/Default_speed_limits
-.. [3] OpenStreetMap wiki, "Key:oneway", https://wiki.openstreetmap.org/wiki/Key:oneway
-.. [4] Ohio Revised Code 4511.21 (prima facie speed limits: 25 mph urban/residential,
-       55 mph rural highways, 65 mph urban freeways).
+The reader applies the car profile of :mod:`gis.car_profile` (which ways, directions,
+speeds and restrictions), splits ways at intersections, way ends, gaps of missing nodes and
+tagged nodes (signals, stop signs, give-ways, crossings), builds the turn-expanded graph
+(:mod:`gis.turns`) and keeps the edges in its largest strongly connected part, so that every
+kept road can reach every other with the turn restrictions obeyed. The roads left out are
+kept as *fragments* (geometry and names only) so that snapping can say when a point lies on
+a road that is not connected to the rest.
 """
 
 from __future__ import annotations
 
-import re
 from array import array
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 
+from gis.car_profile import (  # noqa: F401  (re-exported: the tag rules used to live here)
+    DEFAULT_SPEED_KMH,
+    DEFAULT_SPEED_MPH_US,
+    DRIVABLE_HIGHWAYS,
+    HIGHWAY_CODE,
+    MPS_PER_KMH,
+    MPS_PER_KNOT,
+    MPS_PER_MPH,
+    default_speed_mps,
+    flag,
+    is_drivable,
+    is_end_only,
+    lanes,
+    node_flags,
+    parse_maxspeed,
+    parse_oneway,
+    parse_restriction,
+)
 from gis.errors import OsmReadError
 from gis.geodesy import distance_m
-from gis.graph import (
-    HIGHWAY_CLASSES,
-    NODE_CROSSING,
-    NODE_GIVE_WAY,
-    NODE_SIGNAL,
-    NODE_STOP,
-    RoadGraph,
-)
-
-MPS_PER_KMH = 1000.0 / 3600.0
-MPS_PER_MPH = 0.44704
-MPS_PER_KNOT = 1852.0 / 3600.0
-
-DRIVABLE_HIGHWAYS = frozenset(HIGHWAY_CLASSES)
-_HIGHWAY_CODE = {h: i for i, h in enumerate(HIGHWAY_CLASSES)}
-
-#: Default limits [mph] per road class for US regions (Ohio prima facie limits [4] where they
-#: apply, else the OSM wiki's typical US values [2]). Assumptions, not law, for each state.
-DEFAULT_SPEED_MPH_US: dict[str, float] = {
-    "motorway": 65, "motorway_link": 40, "trunk": 55, "trunk_link": 40, "primary": 45,
-    "primary_link": 35, "secondary": 35, "secondary_link": 30, "tertiary": 30,
-    "tertiary_link": 25, "unclassified": 25, "residential": 25, "living_street": 15,
-    "service": 15, "road": 25,
-}
-#: Default limits [km/h] per road class outside the US (typical European values [2]).
-DEFAULT_SPEED_KMH: dict[str, float] = {
-    "motorway": 120, "motorway_link": 60, "trunk": 90, "trunk_link": 50, "primary": 70,
-    "primary_link": 50, "secondary": 60, "secondary_link": 50, "tertiary": 50,
-    "tertiary_link": 40, "unclassified": 40, "residential": 30, "living_street": 10,
-    "service": 20, "road": 40,
-}
-NO_LIMIT_KMH = 130.0
-WALK_KMH = 7.0
-
-#: Implicit limits ``"<country>:<zone>"`` [km/h] (OSM wiki [1], [2]); ``None`` means no limit.
-ZONE_SPEED_KMH: dict[str, float | None] = {
-    "DE:urban": 50, "DE:rural": 100, "DE:motorway": None, "DE:living_street": 7,
-    "DE:zone30": 30, "AT:urban": 50, "AT:rural": 100, "AT:motorway": 130,
-    "CH:urban": 50, "CH:rural": 80, "CH:motorway": 120, "FR:urban": 50, "FR:rural": 80,
-    "FR:motorway": 130, "IT:urban": 50, "IT:rural": 90, "IT:motorway": 130,
-    "ES:urban": 50, "ES:rural": 90, "ES:motorway": 120, "AD:urban": 50, "AD:rural": 90,
-    "GB:nsl_single": 60 * 1.609344, "GB:nsl_dual": 70 * 1.609344,
-    "GB:motorway": 70 * 1.609344, "RU:urban": 60, "RU:rural": 90, "RU:motorway": 110,
-}
-#: Zone words used when the country:zone pair is not in the table [km/h] (US in mph).
-ZONE_WORD_KMH = {"urban": 50.0, "rural": 90.0, "motorway": 120.0, "trunk": 100.0,
-                 "living_street": 10.0, "zone30": 30.0, "zone20": 20.0, "school": 30.0}
-ZONE_WORD_MPH_US = {"urban": 25.0, "rural": 55.0, "motorway": 65.0, "trunk": 55.0,
-                    "living_street": 15.0, "school": 20.0}
-
-_NUM_UNIT = re.compile(r"^\s*(\d+(?:[.,]\d+)?)\s*(km/h|kmh|kph|mph|knots|kn)?\s*$", re.I)
-_ZONE = re.compile(r"^\s*([A-Za-z]{2}):([A-Za-z_0-9]+)\s*$")
-
-_NOT_ALLOWED = frozenset({"no", "private", "agricultural", "forestry", "delivery", "permit",
-                          "military", "emergency", "psv", "bus"})
-
-
-def parse_maxspeed(value: str | None, country: str | None = None) -> float | None:
-    """Speed limit [m/s] from an OSM ``maxspeed`` value, or ``None`` to use the class default.
-
-    Parameters
-    ----------
-    value : str or None
-        The tag value: ``"50"`` (km/h), ``"50 km/h"``, ``"35 mph"``, ``"10 knots"``,
-        ``"none"``, ``"walk"``, ``"signals"``, ``"variable"``, ``"DE:urban"``, ``"US:urban"``,
-        ``"50;30"`` ...
-    country : str, optional
-        ISO 3166 code of the region; only used for zone words of an unlisted country.
-
-    Returns
-    -------
-    float or None
-        [m/s]. ``None`` for missing, unparsable, ``signals`` and ``variable`` values.
-
-    Notes
-    -----
-    A bare number is km/h [1]. ``none`` maps to :data:`NO_LIMIT_KMH` (130 km/h), ``walk`` to
-    :data:`WALK_KMH` (7 km/h). Zone codes use :data:`ZONE_SPEED_KMH`, then the zone word
-    (:data:`ZONE_WORD_MPH_US` for ``US:``, else :data:`ZONE_WORD_KMH`). With several values
-    separated by ``;`` the smallest is used.
-    """
-    if value is None:
-        return None
-    value = value.strip()
-    if not value:
-        return None
-    if ";" in value:
-        parsed = [parse_maxspeed(v, country) for v in value.split(";")]
-        parts = [p for p in parsed if p is not None]
-        return min(parts) if parts else None
-    low = value.lower()
-    if low == "none":
-        return NO_LIMIT_KMH * MPS_PER_KMH
-    if low == "walk":
-        return WALK_KMH * MPS_PER_KMH
-    if low in ("signals", "variable", "unknown"):
-        return None
-    m = _NUM_UNIT.match(value)
-    if m:
-        number = float(m.group(1).replace(",", "."))
-        if number <= 0:
-            return None
-        unit = (m.group(2) or "km/h").lower()
-        if unit == "mph":
-            return number * MPS_PER_MPH
-        if unit in ("knots", "kn"):
-            return number * MPS_PER_KNOT
-        return number * MPS_PER_KMH
-    z = _ZONE.match(value)
-    if z:
-        cc, zone = z.group(1).upper(), z.group(2).lower()
-        key = f"{cc}:{zone}"
-        if key in ZONE_SPEED_KMH:
-            kmh = ZONE_SPEED_KMH[key]
-            return (NO_LIMIT_KMH if kmh is None else kmh) * MPS_PER_KMH
-        if cc == "US" and zone in ZONE_WORD_MPH_US:
-            return ZONE_WORD_MPH_US[zone] * MPS_PER_MPH
-        if zone in ZONE_WORD_KMH:
-            return ZONE_WORD_KMH[zone] * MPS_PER_KMH
-    return None
-
-
-def default_speed_mps(highway: str, country: str | None) -> float:
-    """Default limit [m/s] of a road class: US table in mph for ``country="US"``, else km/h."""
-    if (country or "").upper() == "US":
-        return DEFAULT_SPEED_MPH_US.get(highway, 25.0) * MPS_PER_MPH
-    return DEFAULT_SPEED_KMH.get(highway, 40.0) * MPS_PER_KMH
-
-
-def parse_oneway(tags) -> int | None:
-    """Travel direction of a way from its tags.
-
-    Returns
-    -------
-    int or None
-        ``1`` forward only, ``-1`` backward only, ``0`` both ways, ``None`` not routable
-        (``oneway=reversible`` or ``alternating``: the direction changes with time).
-
-    Notes
-    -----
-    ``yes``/``true``/``1`` → 1; ``-1``/``reverse`` → -1; ``no``/``false``/``0`` → 0. Without a
-    tag (or an unknown value), ``junction=roundabout|circular`` and ``highway=motorway`` or
-    ``motorway_link`` imply ``oneway=yes`` [3]; otherwise both directions.
-    """
-    v = (tags.get("oneway") or "").strip().lower()
-    if v in ("yes", "true", "1"):
-        return 1
-    if v in ("-1", "reverse"):
-        return -1
-    if v in ("no", "false", "0"):
-        return 0
-    if v in ("reversible", "alternating"):
-        return None
-    if (tags.get("junction") or "").lower() in ("roundabout", "circular"):
-        return 1
-    if tags.get("highway") in ("motorway", "motorway_link"):
-        return 1
-    return 0
-
-
-def is_drivable(tags) -> bool:
-    """True if a private car may use this way.
-
-    ``highway`` must be one of :data:`DRIVABLE_HIGHWAYS` (no footways, cycleways, paths,
-    tracks, steps, construction or proposed roads), not ``area=yes``, and the most specific of
-    ``motorcar``, ``motor_vehicle``, ``vehicle``, ``access`` present must not be one of
-    ``no, private, agricultural, forestry, delivery, permit, military, emergency, psv, bus``.
-    """
-    if tags.get("highway") not in DRIVABLE_HIGHWAYS:
-        return False
-    if (tags.get("area") or "").lower() == "yes":
-        return False
-    if tags.get("service") in ("emergency_access",):
-        return False
-    for key in ("motorcar", "motor_vehicle", "vehicle", "access"):
-        v = tags.get(key)
-        if v is not None:
-            return v.strip().lower() not in _NOT_ALLOWED
-    return True
-
-
-def _flag(value: str | None) -> bool:
-    return (value or "").strip().lower() not in ("", "no", "false", "0")
-
-
-def _lanes(value: str | None) -> int:
-    if not value:
-        return 0
-    try:
-        return max(0, min(127, int(float(value.split(";")[0]))))
-    except ValueError:
-        return 0
-
-
-def _node_flags(tags) -> int:
-    hw = tags.get("highway")
-    f = 0
-    if hw == "traffic_signals" or tags.get("crossing") == "traffic_signals" and hw != "crossing":
-        f |= NODE_SIGNAL
-    if hw == "stop":
-        f |= NODE_STOP
-    if hw == "give_way":
-        f |= NODE_GIVE_WAY
-    if hw == "crossing" or (tags.get("railway") in ("level_crossing", "crossing")):
-        f |= NODE_CROSSING
-    return f
+from gis.graph import HIGHWAY_CLASSES, RoadGraph
+from gis.turns import Restriction, build_turns, strongly_connected_edges
 
 
 class _Collector:
-    """pyosmium handler collecting node coordinates, node flags and drivable ways."""
+    """pyosmium handler collecting node coordinates and flags, drivable ways, restrictions."""
 
     def __init__(self, country: str | None):
         import osmium
@@ -255,6 +53,7 @@ class _Collector:
         self.node_lat = array("d")
         self.flags: dict[int, int] = {}
         self.ways: list[tuple] = []
+        self.restrictions: list[Restriction] = []
         outer = self
 
         class Handler(osmium.SimpleHandler):
@@ -266,7 +65,7 @@ class _Collector:
                 outer.node_lon.append(loc.lon)
                 outer.node_lat.append(loc.lat)
                 if len(n.tags):
-                    f = _node_flags(n.tags)
+                    f = node_flags(n.tags)
                     if f:
                         outer.flags[n.id] = f
 
@@ -283,10 +82,23 @@ class _Collector:
                 bwd = parse_maxspeed(tags.get("maxspeed:backward"), outer.country) or base
                 refs = np.array([nd.ref for nd in w.nodes], dtype=np.int64)
                 outer.ways.append((
-                    w.id, refs, _HIGHWAY_CODE[hw], direction, fwd, bwd,
+                    w.id, refs, HIGHWAY_CODE[hw], direction, fwd, bwd,
                     tags.get("name") or "", tags.get("ref") or "",
-                    _flag(tags.get("bridge")), _flag(tags.get("tunnel")),
-                    _lanes(tags.get("lanes"))))
+                    flag(tags.get("bridge")), flag(tags.get("tunnel")),
+                    lanes(tags.get("lanes")), is_end_only(tags)))
+
+            def relation(self, r):
+                kind = parse_restriction(r.tags)
+                if kind is None:
+                    return
+                roles: dict[tuple[str, str], list[int]] = {}
+                for mem in r.members:
+                    roles.setdefault((mem.type, mem.role), []).append(mem.ref)
+                outer.restrictions.append(Restriction(
+                    relation_id=r.id, kind=kind, from_ways=tuple(roles.get(("w", "from"), ())),
+                    via_nodes=tuple(roles.get(("n", "via"), ())),
+                    via_ways=tuple(roles.get(("w", "via"), ())),
+                    to_ways=tuple(roles.get(("w", "to"), ()))))
 
         self.handler = Handler()
 
@@ -306,8 +118,8 @@ def read_osm(path: str | Path, country: str | None = None, source_sha256: str = 
     Returns
     -------
     RoadGraph
-        Largest strongly connected component only; ``nodes_dropped`` counts the graph nodes
-        that were left out.
+        The largest strongly connected part of the turn-expanded graph only;
+        ``nodes_dropped`` counts the graph nodes that were left out (kept as fragments).
 
     Raises
     ------
@@ -386,119 +198,153 @@ def _build(col: _Collector, country: str | None, source_sha256: str) -> RoadGrap
             seg_way.append(wi)
             seg_geom.append(piece[a:b + 1])
 
-    # Directed edges.
-    e_u, e_v, e_way, e_geom, e_fwd, e_twin_of = [], [], [], [], [], []
-
-    def _add_edge(u, v, way, geom, forward, twin):
-        e_u.append(u)
-        e_v.append(v)
-        e_way.append(way)
-        e_geom.append(geom)
-        e_fwd.append(forward)
-        e_twin_of.append(twin)
+    # Directed edges over coordinate indices (all of them; filtered below).
+    e_u, e_v, e_way, e_geom, e_fwd, e_twin = [], [], [], [], [], []
     for s in range(len(seg_u)):
-        w = col.ways[seg_way[s]]
-        d = w[3]
+        d = col.ways[seg_way[s]][3]
         first = len(e_u)
         if d in (0, 1):
-            _add_edge(seg_u[s], seg_v[s], seg_way[s], seg_geom[s], True, -1)
+            e_u.append(seg_u[s]), e_v.append(seg_v[s]), e_way.append(seg_way[s])
+            e_geom.append(seg_geom[s]), e_fwd.append(True), e_twin.append(-1)
         if d in (0, -1):
-            _add_edge(seg_v[s], seg_u[s], seg_way[s], seg_geom[s][::-1], False,
-                      first if d == 0 else -1)
+            e_u.append(seg_v[s]), e_v.append(seg_u[s]), e_way.append(seg_way[s])
+            e_geom.append(seg_geom[s][::-1]), e_fwd.append(False)
+            e_twin.append(first if d == 0 else -1)
             if d == 0:
-                e_twin_of[first] = len(e_u) - 1
-    m = len(e_u)
-    e_u = np.asarray(e_u, dtype=np.int64)  # type: ignore[assignment]
-    e_v = np.asarray(e_v, dtype=np.int64)  # type: ignore[assignment]
-    e_twin = np.asarray(e_twin_of, dtype=np.int64)
+                e_twin[first] = len(e_u) - 1
+    raw = _RawEdges(col, country, source_sha256, ids_sorted, lon_all, lat_all,
+                    np.asarray(e_u, dtype=np.int64), np.asarray(e_v, dtype=np.int64),
+                    np.asarray(e_way, dtype=np.int64), e_geom, np.asarray(e_fwd, dtype=bool),
+                    np.asarray(e_twin, dtype=np.int64))
 
-    # Largest strongly connected component over graph nodes.
-    from scipy.sparse import csr_matrix
-    from scipy.sparse.csgraph import connected_components
+    # Keep the largest strongly connected part of the turn graph; dropping edges can cut
+    # others off (a dead end's only way back was a dropped edge), so repeat until stable.
+    sel = np.arange(raw.e_u.shape[0])
+    graph, raw_id = raw.graph(sel)
+    for _ in range(20):
+        keep = strongly_connected_edges(graph, col.restrictions)
+        if keep.all():
+            break
+        sel = np.sort(raw_id[keep])
+        graph, raw_id = raw.graph(sel)
+    turns = build_turns(graph, col.restrictions)
+    n_all_nodes = np.unique(np.concatenate([raw.e_u, raw.e_v])).shape[0]
+    dropped = np.setdiff1d(np.arange(raw.e_u.shape[0]), raw_id)
+    frag = raw.fragments(dropped, graph)
+    return replace(
+        graph, state_edge=turns.state_edge, turn_indptr=turns.turn_indptr,
+        turn_to=turns.turn_to, turn_angle_deg=turns.turn_angle_deg,
+        edge_through=turns.edge_through, restriction_counts=turns.counts,
+        nodes_dropped=int(n_all_nodes - graph.n_nodes), **frag)
 
-    gnodes, inv = np.unique(np.concatenate([e_u, e_v]), return_inverse=True)
-    gu, gv = inv[:m], inv[m:]
-    n = gnodes.shape[0]
-    adj = csr_matrix((np.ones(m, dtype=np.int8), (gu, gv)), shape=(n, n))
-    _, labels = connected_components(adj, directed=True, connection="strong")
-    biggest = np.argmax(np.bincount(labels))
-    keep_node = labels == biggest
-    keep_edge = keep_node[gu] & keep_node[gv]
-    new_index = np.cumsum(keep_node) - 1
-    nodes_dropped = int(n - keep_node.sum())
 
-    kept = np.flatnonzero(keep_edge)
-    ku = new_index[gu[kept]]
-    kv = new_index[gv[kept]]
-    order_e = np.lexsort((kv, ku))
-    kept = kept[order_e]
-    ku, kv = ku[order_e], kv[order_e]
-    old_to_new = np.full(m, -1, dtype=np.int64)
-    old_to_new[kept] = np.arange(kept.shape[0])
-    twin = e_twin[kept]
-    twin = np.where(twin >= 0, old_to_new[np.maximum(twin, 0)], -1)
+class _RawEdges:
+    """All directed edges of a file before filtering; makes graphs of edge subsets."""
 
-    node_pos = gnodes[keep_node]
-    n_kept = node_pos.shape[0]
-    indptr = np.zeros(n_kept + 1, dtype=np.int64)
-    np.cumsum(np.bincount(ku, minlength=n_kept), out=indptr[1:])
+    def __init__(self, col, country, sha, ids_sorted, lon_all, lat_all, e_u, e_v, e_way,
+                 e_geom, e_fwd, e_twin):
+        self.col, self.country, self.sha = col, country, sha
+        self.ids_sorted, self.lon_all, self.lat_all = ids_sorted, lon_all, lat_all
+        self.e_u, self.e_v, self.e_way, self.e_geom = e_u, e_v, e_way, e_geom
+        self.e_fwd, self.e_twin = e_fwd, e_twin
+        self.strings: dict[str, int] = {"": 0}
+        ways = col.ways
+        self.w_id = np.array([w[0] for w in ways], dtype=np.int64)
+        self.w_hw = np.array([w[2] for w in ways], dtype=np.int8)
+        self.w_dir = np.array([w[3] for w in ways], dtype=np.int8)
+        self.w_spf = np.array([np.nan if w[4] is None else w[4] for w in ways])
+        self.w_spb = np.array([np.nan if w[5] is None else w[5] for w in ways])
+        self.w_name = np.array([self.sid(w[6]) for w in ways], dtype=np.int32)
+        self.w_ref = np.array([self.sid(w[7]) for w in ways], dtype=np.int32)
+        self.w_bridge = np.array([w[8] for w in ways], dtype=bool)
+        self.w_tunnel = np.array([w[9] for w in ways], dtype=bool)
+        self.w_lanes = np.array([w[10] for w in ways], dtype=np.int8)
+        self.w_end_only = np.array([w[11] for w in ways], dtype=bool)
+        default = {hw: default_speed_mps(hw, country) for hw in HIGHWAY_CLASSES}
+        self.w_default = np.array([default[HIGHWAY_CLASSES[w[2]]] for w in ways])
 
-    geoms = [e_geom[i] for i in kept.tolist()]
-    counts = np.array([g.shape[0] for g in geoms], dtype=np.int64)
-    geom_offsets = np.zeros(kept.shape[0] + 1, dtype=np.int64)
-    np.cumsum(counts, out=geom_offsets[1:])
-    gpos = np.concatenate(geoms)
-    glon, glat = lon_all[gpos], lat_all[gpos]
-    seg_len = distance_m(glon[:-1], glat[:-1], glon[1:], glat[1:])
-    csum = np.concatenate([[0.0], np.cumsum(seg_len)])
-    length = csum[geom_offsets[1:] - 1] - csum[geom_offsets[:-1]]
+    def sid(self, text: str) -> int:
+        return self.strings.setdefault(text, len(self.strings))
 
-    strings: dict[str, int] = {"": 0}
+    def graph(self, sel: np.ndarray) -> tuple[RoadGraph, np.ndarray]:
+        """The graph of raw edges ``sel`` and, per graph edge, its raw edge id."""
+        m = sel.shape[0]
+        gnodes, inv = np.unique(np.concatenate([self.e_u[sel], self.e_v[sel]]),
+                                return_inverse=True)
+        ku, kv = inv[:m], inv[m:]
+        order_e = np.lexsort((kv, ku))
+        kept = sel[order_e]
+        ku, kv = ku[order_e], kv[order_e]
+        raw_to_new = np.full(self.e_u.shape[0], -1, dtype=np.int64)
+        raw_to_new[kept] = np.arange(m)
+        twin = self.e_twin[kept]
+        twin = np.where(twin >= 0, raw_to_new[np.maximum(twin, 0)], -1)
+        n = gnodes.shape[0]
+        indptr = np.zeros(n + 1, dtype=np.int64)
+        np.cumsum(np.bincount(ku, minlength=n), out=indptr[1:])
 
-    def sid(s: str) -> int:
-        return strings.setdefault(s, len(strings))
+        geoms = [self.e_geom[i] for i in kept.tolist()]
+        glon, glat, geom_offsets, length = self._polylines(geoms)
+        wi = self.e_way[kept]
+        sp = np.where(self.e_fwd[kept], self.w_spf[wi], self.w_spb[wi])
+        tagged = np.isfinite(sp)
+        cols = {"highway": self.w_hw[wi], "speed": np.where(tagged, sp, self.w_default[wi]),
+                "tagged": tagged, "name": self.w_name[wi], "ref": self.w_ref[wi],
+                "lanes": self.w_lanes[wi], "bridge": self.w_bridge[wi],
+                "tunnel": self.w_tunnel[wi], "oneway": self.w_dir[wi] != 0,
+                "way_id": self.w_id[wi], "end_only": self.w_end_only[wi]}
+        osm_ids = self.ids_sorted[gnodes]
+        flags = np.fromiter((self.col.flags.get(o, 0) for o in osm_ids.tolist()),
+                            dtype=np.uint8, count=n)
+        empty_i32 = np.zeros(0, dtype=np.int32)
+        g = RoadGraph(
+            node_osm_id=osm_ids, node_lon_deg=self.lon_all[gnodes],
+            node_lat_deg=self.lat_all[gnodes], node_flags=flags, indptr=indptr,
+            edge_u=ku.astype(np.int32), edge_v=kv.astype(np.int32), edge_length_m=length,
+            edge_speed_limit_mps=cols["speed"], edge_speed_tagged=cols["tagged"],
+            edge_highway=cols["highway"], edge_name=cols["name"], edge_ref=cols["ref"],
+            edge_lanes=cols["lanes"], edge_bridge=cols["bridge"], edge_tunnel=cols["tunnel"],
+            edge_oneway=cols["oneway"], edge_way_id=cols["way_id"],
+            edge_twin=twin.astype(np.int32), geom_offsets=geom_offsets, geom_lon_deg=glon,
+            geom_lat_deg=glat, strings=np.array(list(self.strings.keys()), dtype=str),
+            edge_end_only=cols["end_only"], edge_through=np.ones(m, dtype=bool),
+            state_edge=np.arange(m, dtype=np.int32), turn_indptr=np.zeros(m + 1, np.int64),
+            turn_to=empty_i32, turn_angle_deg=np.zeros(0, np.float32),
+            source_sha256=self.sha, country=(self.country or "").upper())
+        return g, kept
 
-    ways = col.ways
-    fwd = np.asarray(e_fwd, dtype=bool)[kept]
-    e_way_k = np.asarray(e_way, dtype=np.int64)[kept]
-    highway = np.empty(kept.shape[0], dtype=np.int8)
-    speed = np.empty(kept.shape[0])
-    tagged = np.empty(kept.shape[0], dtype=bool)
-    name = np.empty(kept.shape[0], dtype=np.int32)
-    ref = np.empty(kept.shape[0], dtype=np.int32)
-    lanes = np.empty(kept.shape[0], dtype=np.int8)
-    bridge = np.empty(kept.shape[0], dtype=bool)
-    tunnel = np.empty(kept.shape[0], dtype=bool)
-    oneway = np.empty(kept.shape[0], dtype=bool)
-    way_id = np.empty(kept.shape[0], dtype=np.int64)
-    for k, wi in enumerate(e_way_k.tolist()):
-        w_id, _, hw, d, sp_f, sp_b, nm, rf, br, tu, ln = ways[wi]
-        sp = sp_f if fwd[k] else sp_b
-        highway[k] = hw
-        tagged[k] = sp is not None
-        speed[k] = sp if sp is not None else default_speed_mps(HIGHWAY_CLASSES[hw], country)
-        name[k] = sid(nm)
-        ref[k] = sid(rf)
-        lanes[k] = ln
-        bridge[k] = br
-        tunnel[k] = tu
-        oneway[k] = d != 0
-        way_id[k] = w_id
+    def _polylines(self, geoms):
+        counts = np.array([g.shape[0] for g in geoms], dtype=np.int64)
+        offsets = np.zeros(len(geoms) + 1, dtype=np.int64)
+        np.cumsum(counts, out=offsets[1:])
+        if not geoms:
+            return np.zeros(0), np.zeros(0), offsets, np.zeros(0)
+        gpos = np.concatenate(geoms)
+        glon, glat = self.lon_all[gpos], self.lat_all[gpos]
+        seg_len = distance_m(glon[:-1], glat[:-1], glon[1:], glat[1:])
+        csum = np.concatenate([[0.0], np.cumsum(seg_len)])
+        length = csum[offsets[1:] - 1] - csum[offsets[:-1]]
+        return glon, glat, offsets, length
 
-    flags = np.zeros(n_kept, dtype=np.uint8)
-    osm_ids = ids_sorted[node_pos]
-    for i, oid in enumerate(osm_ids.tolist()):
-        f = col.flags.get(oid)
-        if f:
-            flags[i] = f
+    def fragments(self, dropped: np.ndarray, graph: RoadGraph) -> dict:
+        """``frag_*`` arrays of the dropped raw edges (one per road piece, not per direction)."""
+        from scipy.sparse import coo_matrix
+        from scipy.sparse.csgraph import connected_components
 
-    return RoadGraph(
-        node_osm_id=osm_ids, node_lon_deg=lon_all[node_pos], node_lat_deg=lat_all[node_pos],
-        node_flags=flags, indptr=indptr, edge_u=ku.astype(np.int32), edge_v=kv.astype(np.int32),
-        edge_length_m=length, edge_speed_limit_mps=speed, edge_speed_tagged=tagged,
-        edge_highway=highway, edge_name=name, edge_ref=ref, edge_lanes=lanes,
-        edge_bridge=bridge, edge_tunnel=tunnel, edge_oneway=oneway, edge_way_id=way_id,
-        edge_twin=twin.astype(np.int32), geom_offsets=geom_offsets, geom_lon_deg=glon,
-        geom_lat_deg=glat, strings=np.array(list(strings.keys()), dtype=str),
-        source_sha256=source_sha256, country=(country or "").upper(),
-        nodes_dropped=nodes_dropped)
+        tw = self.e_twin[dropped]
+        one = dropped[(tw < 0) | (dropped < tw) | ~np.isin(tw, dropped)]
+        glon, glat, offsets, _ = self._polylines([self.e_geom[i] for i in one.tolist()])
+        size = np.zeros(one.shape[0], dtype=np.int32)
+        if one.shape[0]:
+            nodes, inv = np.unique(np.concatenate([self.e_u[one], self.e_v[one]]),
+                                   return_inverse=True)
+            k = one.shape[0]
+            adj = coo_matrix((np.ones(k), (inv[:k], inv[k:])), shape=(nodes.shape[0],) * 2)
+            _, labels = connected_components(adj, directed=False)
+            piece = labels[inv[:k]]
+            size = np.bincount(piece)[piece].astype(np.int32)
+        names = self.w_name[self.e_way[one]]
+        return {"frag_geom_offsets": offsets, "frag_lon_deg": glon, "frag_lat_deg": glat,
+                "frag_way_id": self.w_id[self.e_way[one]],
+                "frag_name": names, "frag_piece_size": size,
+                "strings": np.array(list(self.strings.keys()), dtype=str)}

@@ -1,26 +1,30 @@
-"""Snap points to the road graph and find least-cost routes (uniform-cost search).
+"""Snap points to the road graph and find least-cost routes a driver can follow.
 
 Defaults, stated once:
 
-* :data:`MAX_SNAP_M` = 500 m: a point farther than this from every drivable road is an error;
+* :data:`MAX_SNAP_M` = 500 m: a point farther than this from every connected road is an
+  error that says how far the nearest one is;
 * :data:`SNAP_PREVENTION` = ("motorway", "motorway_link"): a point snaps to the nearest road of
   another class if one lies within the snap distance, and to a motorway only otherwise (a
   trip rarely starts or ends on a freeway; GraphHopper's ``snap_preventions`` [3] does the
   same). Pass ``snap_prevention=()`` to snap to the nearest road of any class;
-* snapping is to the nearest point on an edge (not just a node): a KD-tree
-  (:class:`scipy.spatial.cKDTree`) over points every :data:`SNAP_SAMPLE_SPACING_M` = 20 m
-  along the edges in a local tangent-plane projection, then an exact point-to-segment
-  projection over every candidate segment the search radius can hold;
-* ``cost="time"``: free-flow time ``length_m / speed_limit_mps`` plus a penalty on arriving at
-  a node with a traffic signal (:data:`SIGNAL_PENALTY_S` = 10 s), a stop sign
-  (:data:`STOP_PENALTY_S` = 5 s) or a give-way sign (:data:`GIVE_WAY_PENALTY_S` = 2 s).
-  These are assumed mean delays, not calibrated ones;
-* a partly used first or last edge costs the used fraction of its length-proportional cost
-  (node penalties count only when the node is reached).
-
-Search: Dijkstra's uniform-cost search (thesis §2.2.1) with a binary heap, compiled with numba,
-over the CSR arrays of :class:`~gis.graph.RoadGraph`; it stops as soon as the destination is
-settled. Costs must be finite and non-negative.
+* snapping is to the nearest point on an edge of the routable network (the largest strongly
+  connected part of the turn-expanded graph, :mod:`gis.osm`), see :mod:`gis.snapping`. If a
+  road the reader left out (a *fragment*: gated, clipped by the extract, reachable only
+  through a forbidden turn) lies more than :data:`FRAGMENT_MARGIN_M` = 50 m nearer than the
+  nearest connected road, the point is on that fragment and snapping elsewhere would
+  silently route from somewhere else: :class:`~gis.errors.DisconnectedRoadError` says so,
+  with both distances;
+* an endpoint within :data:`NODE_SNAP_M` = 1 mm of a node starts or ends *at the node*: every
+  edge out of (into) it may be used, at no cost; elsewhere on an edge, both directions of a
+  two-way edge are tried;
+* the search runs over the turn-expanded graph (:mod:`gis.turns`): turn restrictions, no
+  U-turns except at dead ends, driveways, parking aisles and destination-only roads only at
+  the ends of a route; A* with landmarks (:mod:`gis.search`);
+* ``cost="time"`` and every route's ``time_s``: the travel-time model of
+  :mod:`gis.traveltime` (cruise at the typical driver's share of the limit, turn, signal and
+  stop delays, the same parameters as the velocity predictor);
+* a partly used first or last edge costs the used fraction of its cost.
 
 References
 ----------
@@ -38,156 +42,162 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from gis.errors import BadCostError, NoRouteError, OutsideRegionError, SnapDistanceError
-from gis.geodesy import LocalProjection, polyline_cumulative_m
-from gis.graph import NODE_GIVE_WAY, NODE_SIGNAL, NODE_STOP, RoadGraph
+from gis.errors import (
+    BadCostError,
+    DisconnectedRoadError,
+    NoRouteError,
+    OutsideRegionError,
+    SameEndpointsError,
+    SnapDistanceError,
+)
+from gis.geodesy import polyline_cumulative_m
+from gis.graph import RoadGraph
+from gis.snapping import Snap, Snapper
+
+__all__ = ["COSTS", "MAX_SNAP_M", "SNAP_PREVENTION", "Route", "Snap", "edge_time_s", "prepare",
+           "register_edge_cost", "route", "shortest_path", "snap_point", "snapper"]
 
 MAX_SNAP_M = 500.0
 SNAP_PREVENTION: tuple[str, ...] = ("motorway", "motorway_link")
-SNAP_SAMPLE_SPACING_M = 20.0
-SIGNAL_PENALTY_S = 10.0
-STOP_PENALTY_S = 5.0
-GIVE_WAY_PENALTY_S = 2.0
+FRAGMENT_MARGIN_M = 50.0
+NODE_SNAP_M = 1e-3
 COSTS = ("distance", "time")
+#: Largest ``max_snap_m`` accepted [m].
+MAX_SNAP_LIMIT_M = 5000.0
 
 
 # --------------------------------------------------------------------------------------
 # costs
-def node_penalty_s(graph: RoadGraph) -> np.ndarray:
-    """Delay [s] on arriving at each node (signal 10 s, stop 5 s, give-way 2 s; the largest)."""
-    f = graph.node_flags
-    pen = np.zeros(graph.n_nodes)
-    pen = np.where(f & NODE_GIVE_WAY, GIVE_WAY_PENALTY_S, pen)
-    pen = np.where(f & NODE_STOP, STOP_PENALTY_S, pen)
-    pen = np.where(f & NODE_SIGNAL, SIGNAL_PENALTY_S, pen)
-    return pen
+def edge_time_s(graph: RoadGraph) -> np.ndarray:
+    """Cruise time [s] of each edge (:func:`gis.traveltime.edge_time_s`)."""
+    from gis.traveltime import edge_time_s as _edge_time_s
+
+    return _edge_time_s(graph)
 
 
-def edge_time_s(graph: RoadGraph, with_penalties: bool = True) -> np.ndarray:
-    """Free-flow time [s] per edge: ``length_m / speed_limit_mps`` (+ the end node's penalty)."""
-    t = graph.edge_length_m / graph.edge_speed_limit_mps
-    if with_penalties:
-        t = t + node_penalty_s(graph)[graph.edge_v]
-    return t
+def _searcher(region):
+    from gis.search import Searcher
+
+    s = region._cache.get("searcher")
+    if s is None:
+        s = region._cache["searcher"] = Searcher(region.graph)
+    return s
 
 
-def _cost_parts(region, cost: str, edge_cost) -> tuple[str, np.ndarray, np.ndarray]:
-    """``(name, variable part, fixed part at the end node)`` per edge."""
+def _landmarks(region, key: str, edge_cost: np.ndarray):
+    from gis.cache import load_landmarks, save_landmarks
+    from gis.search import compute_landmarks
+
+    lm = load_landmarks(region.graph, key)
+    if lm is None:
+        lm = compute_landmarks(region.graph, edge_cost)
+        save_landmarks(region.graph, key, lm)
+    return lm
+
+
+def _metric(region, cost: str, edge_cost):
+    """The :class:`gis.search.Metric` of a cost name or a caller's per-edge array."""
+    from gis.search import Metric
+
     g = region.graph
     if edge_cost is not None:
-        c = np.asarray(edge_cost, dtype=float)
-        if c.shape != (g.n_edges,):
-            raise BadCostError(f"edge_cost must have shape ({g.n_edges},) (one per directed "
-                               f"edge of region {region.name!r}), got {c.shape}")
-        if not np.all(np.isfinite(c)) or np.any(c < 0):
-            raise BadCostError("edge_cost must be finite and non-negative on every edge")
-        return ("custom" if cost in COSTS else cost), c, np.zeros_like(c)
-    key = f"cost:{cost}"
-    if key not in region._cache:
-        if cost == "distance":
-            parts = (g.edge_length_m, np.zeros(g.n_edges))
-        elif cost == "time":
-            parts = (edge_time_s(g, with_penalties=False), node_penalty_s(g)[g.edge_v])
-        else:
-            raise BadCostError(f"unknown cost {cost!r}; use one of {', '.join(COSTS)} "
-                               "or pass edge_cost")
-        region._cache[key] = parts
-    var, fixed = region._cache[key]
-    return cost, var, fixed
+        c = _check_edge_cost(region, edge_cost)
+        return ("custom" if cost in COSTS else cost), Metric("custom", c, c[g.state_edge[g.turn_to]])
+    key = f"metric:{cost}"
+    m = region._cache.get(key)
+    if m is not None:
+        return cost, m
+    if cost == "distance":
+        c = g.edge_length_m
+        m = Metric(cost, c, c[g.state_edge[g.turn_to]], _landmarks(region, "distance", c))
+    elif cost == "time":
+        from gis.traveltime import MODEL_VERSION, arc_delay_s
+
+        c = edge_time_s(g)
+        arc = c[g.state_edge[g.turn_to]] + arc_delay_s(g)
+        m = Metric(cost, c, arc, _landmarks(region, f"time-{MODEL_VERSION}", c))
+    else:
+        known = sorted(set(COSTS) | {k[7:] for k in region._cache if str(k).startswith("metric:")})
+        raise BadCostError(f"unknown cost {cost!r}; use one of {', '.join(known)} "
+                           "or pass edge_cost")
+    region._cache[key] = m
+    return cost, m
+
+
+def _check_edge_cost(region, edge_cost) -> np.ndarray:
+    g = region.graph
+    c = np.asarray(edge_cost, dtype=float)
+    if c.shape != (g.n_edges,):
+        raise BadCostError(f"edge_cost must have shape ({g.n_edges},) (one per directed "
+                           f"edge of region {region.name!r}), got {c.shape}")
+    if not np.all(np.isfinite(c)) or np.any(c < 0):
+        raise BadCostError("edge_cost must be finite and non-negative on every edge")
+    return c
+
+
+def register_edge_cost(region, name: str, edge_cost) -> None:
+    """Attach a per-edge cost (e.g. CO2 [g]) to a region under ``name``.
+
+    ``route(region, a, b, cost=name)`` then minimises it, with its own landmarks (computed
+    here, about 0.2 s on a city), so repeated queries are as fast as by distance. The array
+    is copied; registering the same name again replaces it.
+    """
+    from gis.search import Metric, compute_landmarks
+
+    if name in COSTS:
+        raise BadCostError(f"{name!r} is a built-in cost; register under another name")
+    g = region.graph
+    c = _check_edge_cost(region, edge_cost).copy()
+    c.setflags(write=False)
+    region._cache[f"metric:{name}"] = Metric(name, c, c[g.state_edge[g.turn_to]],
+                                             compute_landmarks(g, c))
+
+
+def registered_cost(region, name: str) -> bool:
+    """True if ``name`` was registered on ``region`` with :func:`register_edge_cost`."""
+    return f"metric:{name}" in region._cache
+
+
+def prepare(region, costs: tuple[str, ...] = COSTS) -> None:
+    """Build now what the first queries would: snapping index, metrics, compiled search."""
+    from gis.search import prepare as compile_search
+
+    snapper(region)
+    _searcher(region)
+    for c in costs:
+        _metric(region, c, None)
+    compile_search()
 
 
 # --------------------------------------------------------------------------------------
 # snapping
-@dataclass(frozen=True)
-class Snap:
-    """A point snapped onto an edge: ``fraction`` of the edge's length from its start."""
-
-    edge: int
-    fraction: float
-    distance_m: float
-    lon_deg: float
-    lat_deg: float
-
-
-class Snapper:
-    """Nearest point on the road graph (see module docstring for the method)."""
-
-    def __init__(self, graph: RoadGraph, spacing_m: float = SNAP_SAMPLE_SPACING_M,
-                 exclude_highways: tuple[str, ...] = ()):
-        from scipy.spatial import cKDTree
-
-        from gis.graph import HIGHWAY_CLASSES
-
-        self.graph = graph
-        lo0, la0, lo1, la1 = graph.bounds_deg()
-        self.proj = LocalProjection(0.5 * (lo0 + lo1), 0.5 * (la0 + la1))
-        x, y = self.proj.forward(graph.geom_lon_deg, graph.geom_lat_deg)
-        off = graph.geom_offsets
-        keep = (graph.edge_twin < 0) | (np.arange(graph.n_edges) < graph.edge_twin)
-        for h in exclude_highways:
-            keep &= graph.edge_highway != HIGHWAY_CLASSES.index(h)
-        primary = np.flatnonzero(keep)
-        self.empty = primary.shape[0] == 0
-        counts = off[primary + 1] - off[primary] - 1  # segments per edge
-        seg_edge = np.repeat(primary, counts)
-        first = np.repeat(off[primary], counts)
-        local = np.arange(seg_edge.shape[0]) - np.repeat(np.cumsum(counts) - counts, counts)
-        p0 = first + local
-        self.seg_edge = seg_edge
-        self.x0, self.y0 = x[p0], y[p0]
-        self.x1, self.y1 = x[p0 + 1], y[p0 + 1]
-        # position of each segment's start along its edge [m] (geodesic, as edge_length_m)
-        cum = polyline_cumulative_m(graph.geom_lon_deg, graph.geom_lat_deg)
-        self.seg_start_m = cum[p0] - cum[first]
-        self.seg_len_m = cum[p0 + 1] - cum[p0]
-        seg_len_xy = np.hypot(self.x1 - self.x0, self.y1 - self.y0)
-        k = np.maximum(1, np.ceil(seg_len_xy / spacing_m).astype(np.int64))
-        sid = np.repeat(np.arange(seg_edge.shape[0]), k)
-        j = np.arange(sid.shape[0]) - np.repeat(np.cumsum(k) - k, k)
-        t = (j + 0.5) / k[sid]
-        sx = self.x0[sid] + t * (self.x1[sid] - self.x0[sid])
-        sy = self.y0[sid] + t * (self.y1[sid] - self.y0[sid])
-        self.sample_seg = sid
-        self.half_spacing = 0.5 * float((seg_len_xy / k).max()) if k.size else 0.0
-        self.tree = cKDTree(np.column_stack([sx, sy]))
-
-    def snap(self, lat_deg: float, lon_deg: float) -> Snap:
-        px, py = self.proj.forward(lon_deg, lat_deg)
-        px, py = float(px), float(py)
-        d0, _ = self.tree.query([px, py])
-        cand = self.sample_seg[self.tree.query_ball_point([px, py], d0 + self.half_spacing + 1e-6)]
-        cand = np.unique(cand)
-        x0, y0 = self.x0[cand], self.y0[cand]
-        dx, dy = self.x1[cand] - x0, self.y1[cand] - y0
-        l2 = dx * dx + dy * dy
-        t = np.clip(np.divide((px - x0) * dx + (py - y0) * dy, l2, out=np.zeros_like(l2),
-                              where=l2 > 0), 0.0, 1.0)
-        fx, fy = x0 + t * dx, y0 + t * dy
-        dist = np.hypot(fx - px, fy - py)
-        b = int(np.argmin(dist))
-        s = int(cand[b])
-        e = int(self.seg_edge[s])
-        length = float(self.graph.edge_length_m[e])
-        pos = self.seg_start_m[s] + t[b] * self.seg_len_m[s]
-        frac = min(max(pos / length, 0.0), 1.0) if length > 0 else 0.0
-        lon, lat = self.proj.inverse(fx[b], fy[b])
-        return Snap(e, frac, float(dist[b]), float(lon), float(lat))
-
-
 def snapper(region, exclude_highways: tuple[str, ...] = ()) -> Snapper:
-    """The region's :class:`Snapper` (over roads not in ``exclude_highways``), built once."""
-    key = ("snapper", tuple(exclude_highways))
-    if key not in region._cache:
-        region._cache[key] = Snapper(region.graph, exclude_highways=tuple(exclude_highways))
-    return region._cache[key]
+    """The region's :class:`~gis.snapping.Snapper`, built once (``exclude_highways`` is
+    accepted for compatibility; classes are excluded per query)."""
+    s = region._cache.get("snapper")
+    if s is None:
+        s = region._cache["snapper"] = Snapper(region.graph)
+    return s
+
+
+def _road_label(graph: RoadGraph, name_idx: int, highway: str) -> str:
+    name = str(graph.strings[name_idx])
+    return f"{name!r}" if name else f"an unnamed {highway} road"
 
 
 def snap_point(region, lat_deg: float, lon_deg: float, max_snap_m: float = MAX_SNAP_M,
                label: str = "point", snap_prevention: tuple[str, ...] = SNAP_PREVENTION) -> Snap:
-    """Snap a point, raising :class:`OutsideRegionError` / :class:`SnapDistanceError`.
+    """Snap a point to the routable network (rules in the module docstring).
 
-    Roads of the classes in ``snap_prevention`` are used only when no other road lies within
-    ``max_snap_m``.
+    Raises
+    ------
+    OutsideRegionError
+        Not a valid coordinate, or outside the region's bounds.
+    SnapDistanceError
+        No connected road within ``max_snap_m``; the message gives the measured distance.
+    DisconnectedRoadError
+        The point lies on a road that is not connected to the network (a subclass of
+        :class:`SnapDistanceError`); the message gives both distances.
     """
     lat_deg, lon_deg = float(lat_deg), float(lon_deg)
     if not (np.isfinite(lat_deg) and np.isfinite(lon_deg)) or abs(lat_deg) > 90 or abs(lon_deg) > 180:
@@ -197,25 +207,49 @@ def snap_point(region, lat_deg: float, lon_deg: float, max_snap_m: float = MAX_S
         raise OutsideRegionError(
             f"{label} ({lat_deg:.6f}, {lon_deg:.6f}) (lat, lon) is outside region "
             f"{region.name!r} (lat {la0:.4f}..{la1:.4f}, lon {lo0:.4f}..{lo1:.4f})")
-    s = None
-    if snap_prevention:
-        sn = snapper(region, tuple(snap_prevention))
-        if not sn.empty:
-            s = sn.snap(lat_deg, lon_deg)
-    if s is None or s.distance_m > max_snap_m:
-        s = snapper(region).snap(lat_deg, lon_deg)
-    if s.distance_m > max_snap_m:
-        raise SnapDistanceError(
-            f"{label} ({lat_deg:.6f}, {lon_deg:.6f}) (lat, lon) is {s.distance_m:.0f} m from "
-            f"the nearest drivable road of region {region.name!r} (max snap distance "
-            f"{max_snap_m:.0f} m)")
+    if not (0 < max_snap_m <= MAX_SNAP_LIMIT_M):
+        raise SnapDistanceError(f"max_snap_m must lie in (0, {MAX_SNAP_LIMIT_M:.0f}] m, "
+                                f"got {max_snap_m}")
+    g = region.graph
+    c = snapper(region).query(lat_deg, lon_deg, max_snap_m, tuple(snap_prevention))
+    s = c.preferred if c.preferred is not None and c.preferred.distance_m <= max_snap_m else None
+    if s is None and c.any_class is not None and c.any_class.distance_m <= max_snap_m:
+        s = c.any_class
+    where = f"{label} ({lat_deg:.6f}, {lon_deg:.6f}) (lat, lon)"
+    frag = ""
+    if c.fragment >= 0 and c.fragment_m + FRAGMENT_MARGIN_M < (s.distance_m if s else np.inf):
+        f = c.fragment
+        frag = (f"{where} is {c.fragment_m:.0f} m from "
+                f"{_road_label(g, int(g.frag_name[f]), 'road')} (OSM way {int(g.frag_way_id[f])}), "
+                f"which is not connected to the road network of region {region.name!r} (a "
+                f"separate piece of {int(g.frag_piece_size[f])} road segment(s): gated, cut "
+                "off by the map's edge, or reachable only through forbidden turns)")
+    if s is None:
+        near = c.any_class
+        nearest = (f"the nearest connected road, {_road_label(g, int(g.edge_name[near.edge]), g.highway_of(near.edge))}, "
+                   f"is {near.distance_m:.0f} m away" if near is not None
+                   else f"no connected road lies within {c.radius_m:.0f} m")
+        msg = (f"{frag}; " if frag else f"{where}: ") + (
+            f"{nearest} (max snap distance {max_snap_m:.0f} m); move the point nearer to a "
+            "road or raise max_snap_m")
+        raise (DisconnectedRoadError if frag else SnapDistanceError)(msg)
+    if frag:
+        raise DisconnectedRoadError(
+            f"{frag}; the nearest connected road, "
+            f"{_road_label(g, int(g.edge_name[s.edge]), g.highway_of(s.edge))}, is "
+            f"{s.distance_m:.0f} m away. Move the point onto a connected road (or within "
+            f"{FRAGMENT_MARGIN_M:.0f} m of the fragment's distance to one)")
     return s
 
 
 # --------------------------------------------------------------------------------------
 # search
 def shortest_path(graph: RoadGraph, source: int, target: int, edge_cost: np.ndarray):
-    """Node-to-node uniform-cost search: ``(total cost, edge ids)``; NoRouteError if none."""
+    """Node-to-node uniform-cost search on the plain road graph, *without* turn rules.
+
+    ``(total cost, edge ids)``; :class:`NoRouteError` if none. The baseline the benchmark
+    compares :func:`route` with, and a lower bound of any turn-aware route's cost.
+    """
     from gis._dijkstra import dijkstra_to_targets
 
     best, k, pred = dijkstra_to_targets(
@@ -245,7 +279,8 @@ class Route:
     edge_ids : int64 (k,)  directed edges, in order.
     lon_deg, lat_deg : float64  [deg] the polyline from snapped origin to snapped destination.
     length_m : float  [m]
-    time_s : float  [s] free-flow time (speed limits + node penalties, see module docstring).
+    time_s : float  [s] expected travel time (ETA) by :mod:`gis.traveltime`: cruise, turns,
+        signals and stops, the start from rest and the stop at the end.
     cost : str  ``"distance"``, ``"time"`` or ``"custom"``.
     itinerary : list of dict  ``{"name", "ref", "length_m"}`` per run of the same road.
     attribution : str
@@ -315,23 +350,76 @@ def _edge_piece(graph: RoadGraph, e: int, f0: float, f1: float):
     return np.interp(s, cum, lon), np.interp(s, cum, lat)
 
 
+def _index(region):
+    """Per-region lookups: states of each edge, states ending at each node, arc keys."""
+    ix = region._cache.get("route_index")
+    if ix is None:
+        g = region.graph
+        s_edge = g.state_edge.astype(np.int64)
+        by_edge = np.argsort(s_edge, kind="stable")
+        se_ptr = np.zeros(g.n_edges + 1, dtype=np.int64)
+        np.cumsum(np.bincount(s_edge, minlength=g.n_edges), out=se_ptr[1:])
+        s_node = g.edge_v[s_edge]
+        by_node = np.argsort(s_node, kind="stable")
+        sn_ptr = np.zeros(g.n_nodes + 1, dtype=np.int64)
+        np.cumsum(np.bincount(s_node, minlength=g.n_nodes), out=sn_ptr[1:])
+        src = np.repeat(np.arange(g.n_states, dtype=np.int64), np.diff(g.turn_indptr))
+        arc_key = src * g.n_states + g.turn_to
+        ix = region._cache["route_index"] = (se_ptr, by_edge, sn_ptr, by_node, arc_key)
+    return ix
+
+
+def _arc_delay(region) -> np.ndarray:
+    d = region._cache.get("arc_delay")
+    if d is None:
+        from gis.traveltime import arc_delay_s
+
+        d = region._cache["arc_delay"] = arc_delay_s(region.graph)
+    return d
+
+
+def _endpoint(region, snap: Snap, origin: bool):
+    """``(node or -1, [(state, fraction along its edge)])`` of a snapped endpoint."""
+    g = region.graph
+    se_ptr, by_edge, sn_ptr, by_node, _ = _index(region)
+    e, f = snap.edge, snap.fraction
+    length = float(g.edge_length_m[e])
+    node = -1
+    if f * length <= NODE_SNAP_M:
+        node = int(g.edge_u[e])
+    elif (1.0 - f) * length <= NODE_SNAP_M:
+        node = int(g.edge_v[e])
+    if node >= 0:
+        if origin:
+            return node, [(k, 0.0) for k in range(int(g.indptr[node]), int(g.indptr[node + 1]))]
+        return node, [(int(s), 1.0) for s in by_node[sn_ptr[node]:sn_ptr[node + 1]]]
+    dirs = [(e, f)]
+    if g.edge_twin[e] >= 0:
+        dirs.append((int(g.edge_twin[e]), 1.0 - f))
+    if origin:
+        return -1, dirs
+    return -1, [(int(s), fr) for d, fr in dirs for s in by_edge[se_ptr[d]:se_ptr[d + 1]]]
+
+
 def route(region, origin_latlon, dest_latlon, cost: str = "distance",
           edge_cost: np.ndarray | None = None, max_snap_m: float = MAX_SNAP_M,
           snap_prevention: tuple[str, ...] = SNAP_PREVENTION) -> Route:
-    """Least-cost route between two points of a region.
+    """Least-cost route between two points of a region that a car may drive.
 
     Parameters
     ----------
     region : Region
     origin_latlon, dest_latlon : (float, float)
         [deg] ``(lat, lon)`` WGS84.
-    cost : {"distance", "time"}, default "distance"
-        Minimise length [m] or free-flow time [s] (see module docstring for penalties).
+    cost : str, default "distance"
+        ``"distance"`` [m], ``"time"`` [s] (:mod:`gis.traveltime`), or a name registered
+        with :func:`register_edge_cost`.
     edge_cost : ndarray, optional
         Per directed edge cost (shape ``(region.graph.n_edges,)``, finite, >= 0) to minimise
-        instead, e.g. CO2 [g]; ``cost`` then only names it in the result.
+        instead, e.g. CO2 [g]; ``cost`` then only names it in the result. Searched without
+        landmarks; register it for repeated queries.
     max_snap_m : float, default 500 m
-        Maximum distance from each point to the nearest drivable road.
+        Maximum distance from each point to the nearest connected road (at most 5 km).
     snap_prevention : tuple of str, default ("motorway", "motorway_link")
         Road classes a point snaps to only if no other road is within ``max_snap_m``.
 
@@ -341,73 +429,83 @@ def route(region, origin_latlon, dest_latlon, cost: str = "distance",
 
     Raises
     ------
-    OutsideRegionError, SnapDistanceError, NoRouteError, BadCostError
+    OutsideRegionError, SnapDistanceError, DisconnectedRoadError, SameEndpointsError,
+    NoRouteError, BadCostError
     """
-    from gis._dijkstra import dijkstra_to_targets
-
     g = region.graph
-    cost_name, var, fixed = _cost_parts(region, cost, edge_cost)
-    o = snap_point(region, origin_latlon[0], origin_latlon[1], max_snap_m=max_snap_m, label="origin",
-                   snap_prevention=snap_prevention)
-    d = snap_point(region, dest_latlon[0], dest_latlon[1], max_snap_m=max_snap_m, label="destination",
-                   snap_prevention=snap_prevention)
-
-    # origin candidates: (edge, fraction where the route enters it)
-    src = [(o.edge, o.fraction)]
-    if g.edge_twin[o.edge] >= 0:
-        src.append((int(g.edge_twin[o.edge]), 1.0 - o.fraction))
-    dst = [(d.edge, d.fraction)]
-    if g.edge_twin[d.edge] >= 0:
-        dst.append((int(g.edge_twin[d.edge]), 1.0 - d.fraction))
-
+    cost_name, metric = _metric(region, cost, edge_cost)
+    o = snap_point(region, origin_latlon[0], origin_latlon[1], max_snap_m=max_snap_m,
+                   label="origin", snap_prevention=snap_prevention)
+    d = snap_point(region, dest_latlon[0], dest_latlon[1], max_snap_m=max_snap_m,
+                   label="destination", snap_prevention=snap_prevention)
+    o_node, src = _endpoint(region, o, origin=True)
+    d_node, dst = _endpoint(region, d, origin=False)
+    same_edge = o.edge == d.edge and abs(o.fraction - d.fraction) * g.edge_length_m[o.edge] <= NODE_SNAP_M
+    if (o_node >= 0 and o_node == d_node) or same_edge:
+        raise SameEndpointsError(
+            f"origin ({origin_latlon[0]}, {origin_latlon[1]}) and destination "
+            f"({dest_latlon[0]}, {dest_latlon[1]}) snap to the same point of region "
+            f"{region.name!r} ({o.lat_deg:.6f}, {o.lon_deg:.6f}); give two different places")
+    var = metric.edge_cost
+    se = g.state_edge
     best_cost, best_pieces = np.inf, None
-    for es, fs in src:  # same-edge direct routes
-        for ed, fd in dst:
-            if es == ed and fd >= fs:
-                c = (fd - fs) * var[es]
-                if c < best_cost:
-                    best_cost, best_pieces = c, [(es, fs, fd)]
-    src_node = np.array([g.edge_v[e] for e, _ in src], dtype=np.int64)
-    src_cost = np.array([(1.0 - f) * var[e] + fixed[e] for e, f in src])
-    tgt_node = np.array([g.edge_u[e] for e, _ in dst], dtype=np.int64)
-    tgt_cost = np.array([f * var[e] for e, f in dst])
-    total, k, pred = dijkstra_to_targets(g.indptr, g.edge_v, var + fixed, src_node, src_cost,
-                                         tgt_node, tgt_cost)
+    src_frac = {}
+    for s, fs in src:
+        src_frac[s] = fs
+        for t, fd in dst:
+            if s == t and fd >= fs and (fd - fs) * var[se[s]] < best_cost:
+                best_cost, best_pieces = (fd - fs) * var[se[s]], [(int(se[s]), fs, fd)]
+    src_state = np.array([s for s, _ in src], dtype=np.int64)
+    src_cost = np.array([(1.0 - fs) * var[se[s]] for s, fs in src])
+    tgt_state = np.array([t for t, _ in dst], dtype=np.int64)
+    tgt_off = np.array([(1.0 - fd) * var[se[t]] for t, fd in dst])
+    tgt_nodes = np.array([g.edge_v[se[t]] if fd >= 1.0 else g.edge_u[se[t]] for t, fd in dst])
+    total, k, path = _searcher(region).run(metric, src_state, src_cost, tgt_state, tgt_off,
+                                           tgt_nodes)
     if k >= 0 and total < best_cost:
-        ed, fd = dst[k]
-        middle = []
-        node = int(tgt_node[k])
-        while pred[node] >= 0:
-            e = int(pred[node])
-            middle.append(e)
-            node = int(g.edge_u[e])
-        middle.reverse()
-        # which origin candidate ends at the root node (cheapest if both do)
-        cands = [(src_cost[i], i) for i in range(len(src)) if src_node[i] == node]
-        i = min(cands)[1]
-        es, fs = src[i]
+        edges = se[path].astype(np.int64)
         best_cost = total
-        best_pieces = [(es, fs, 1.0)] + [(e, 0.0, 1.0) for e in middle] + [(ed, 0.0, fd)]
+        best_pieces = ([(int(edges[0]), src_frac[int(path[0])], 1.0)]
+                       + [(int(e), 0.0, 1.0) for e in edges[1:-1]]
+                       + [(int(edges[-1]), 0.0, dst[k][1])])
+    else:
+        path = None
     if best_pieces is None:
         raise NoRouteError(
             f"no route in region {region.name!r} from ({origin_latlon[0]}, {origin_latlon[1]}) "
             f"to ({dest_latlon[0]}, {dest_latlon[1]})")
-    return _assemble(region, best_pieces, cost_name, float(best_cost), o, d)
+    return _assemble(region, best_pieces, path, cost_name, float(best_cost), o, d)
 
 
-def _assemble(region, pieces, cost_name: str, total_cost: float, o: Snap, d: Snap) -> Route:
+def _edge_piece(graph: RoadGraph, e: int, f0: float, f1: float):
+    """Polyline of edge ``e`` from fraction ``f0`` to ``f1`` of its length."""
+    lon, lat = graph.edge_geometry(e)
+    if f0 <= 0.0 and f1 >= 1.0:
+        return lon, lat
+    cum = polyline_cumulative_m(lon, lat)
+    a, b = f0 * cum[-1], f1 * cum[-1]
+    inner = (cum > a) & (cum < b)
+    s = np.concatenate([[a], cum[inner], [b]])
+    return np.interp(s, cum, lon), np.interp(s, cum, lat)
+
+
+def _assemble(region, pieces, path, cost_name: str, total_cost: float, o: Snap, d: Snap) -> Route:
+    from gis.traveltime import edge_time_s as cruise_s
+    from gis.traveltime import ends_s
+
     g = region.graph
-    # drop zero-length partial pieces at the ends (origin/destination exactly on a node)
-    if len(pieces) > 1 and pieces[0][2] - pieces[0][1] <= 0.0:
-        pieces = pieces[1:]
-    if len(pieces) > 1 and pieces[-1][2] - pieces[-1][1] <= 0.0:
-        pieces = pieces[:-1]
     edges = np.array([p[0] for p in pieces], dtype=np.int64)
     frac = np.array([p[2] - p[1] for p in pieces])
     lens = frac * g.edge_length_m[edges]
     edge_start = np.concatenate([[0.0], np.cumsum(lens)])
-    pen = node_penalty_s(g)[g.edge_v[edges[:-1]]].sum() if edges.shape[0] > 1 else 0.0
-    time_s = float((lens / g.edge_speed_limit_mps[edges]).sum() + pen)
+    t_cruise = cruise_s(g)
+    time_s = float((frac * t_cruise[edges]).sum()) + ends_s(g, int(edges[0]), int(edges[-1]))
+    if path is not None and path.shape[0] > 1:
+        arc_key = _index(region)[4]
+        arcs = np.searchsorted(arc_key, path[:-1] * g.n_states + path[1:])
+        time_s += float(_arc_delay(region)[arcs].sum())
+    if cost_name == "time":
+        total_cost = time_s
 
     # polyline: partial first/last pieces interpolated, full middle edges gathered at once
     first_lon, first_lat = _edge_piece(g, *pieces[0])

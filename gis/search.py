@@ -1,0 +1,293 @@
+"""Least-cost search over the turn-expanded graph: metrics, landmarks, compiled or plain.
+
+**Why A* with landmarks (ALT).** A query is a single pair with a cost that may change
+(distance, time, or a caller's CO2 per edge). Contraction hierarchies answer fastest but
+need a per-metric preprocessing of the edge-based graph that takes far longer than the
+queries it saves for a caller's one-off cost array, and bidirectional search on an
+edge-based graph with partial first and last edges needs careful stopping rules for little
+gain. ALT [1] keeps the plain search loop and only adds a lower bound: with 16 landmarks
+chosen far apart ("farthest" selection) and the node-to-landmark distances of each metric,
+the triangle inequality
+
+.. math:: \\pi(v) = \\max_L \\max\\bigl(d(L, t) - d(L, v),\\; d(v, L) - d(t, L)\\bigr)
+
+bounds the remaining cost from ``v`` to the target ``t``. Node distances on the plain road
+graph are lower bounds of the turn-expanded costs (turns only remove arcs and add costs),
+so the bound is admissible and consistent, and A* with it returns the exact least cost.
+Per query, the :data:`ACTIVE_LANDMARKS` best landmarks for the pair are used.
+Landmark distances of a region's ``distance`` and ``time`` metrics are cached on disk beside
+the graph (:mod:`gis.cache`); a caller's cost registered with :func:`register_edge_cost` gets
+its own (about 0.2 s per region); an unregistered ``edge_cost`` array is searched without
+landmarks (Dijkstra's order, still exact).
+
+**Compiled or plain.** The compiled kernel (:func:`gis._dijkstra.astar_states`, numba) answers
+in well under a millisecond but importing numba and loading the compiled code costs about
+0.3–0.5 s, which a one-off command line query does not repay. So a process starts with the
+same A* in plain Python (heapq; tens of milliseconds on a city) and switches to the compiled
+kernel after :data:`COMPILE_AFTER_QUERIES` queries, or at once after :func:`prepare` (the API
+server calls it at start-up).
+
+References
+----------
+.. [1] A. V. Goldberg and C. Harrelson, "Computing the shortest path: A* search meets graph
+       theory," Proc. 16th ACM-SIAM Symposium on Discrete Algorithms (SODA), 2005,
+       pp. 156-165.
+"""
+
+from __future__ import annotations
+
+import heapq
+import threading
+from dataclasses import dataclass
+
+import numpy as np
+
+N_LANDMARKS = 16
+ACTIVE_LANDMARKS = 4
+COMPILE_AFTER_QUERIES = 3
+LANDMARK_SEED = 2026
+
+_state = {"compiled": False, "queries": 0}
+_lock = threading.Lock()
+
+
+@dataclass(frozen=True, eq=False)
+class Landmarks:
+    """Node-to-landmark distances of one metric: ``dist_from[i, v] = d(L_i, v)``,
+    ``dist_to[i, v] = d(v, L_i)`` (float64, (K, n))."""
+
+    nodes: np.ndarray
+    dist_from: np.ndarray
+    dist_to: np.ndarray
+
+
+@dataclass(frozen=True, eq=False)
+class Metric:
+    """A cost to minimise: per edge (driving all of it) and per arc (the edge entered by a
+    turn plus the turn's own cost), with optional landmarks."""
+
+    name: str
+    edge_cost: np.ndarray
+    arc_cost: np.ndarray
+    landmarks: Landmarks | None = None
+
+
+def reverse_csr(graph) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """In-edges CSR: ``(indptr, edge_u in order, edge ids in order)``."""
+    order = np.argsort(graph.edge_v, kind="stable")
+    indptr = np.zeros(graph.n_nodes + 1, dtype=np.int64)
+    np.cumsum(np.bincount(graph.edge_v, minlength=graph.n_nodes), out=indptr[1:])
+    return indptr, graph.edge_u[order], order
+
+
+def compute_landmarks(graph, edge_cost: np.ndarray, k: int = N_LANDMARKS,
+                      seed: int = LANDMARK_SEED) -> Landmarks:
+    """``k`` landmarks by farthest selection and their distances (compiled one-to-all search).
+
+    The first landmark is the node farthest from a seeded random node; each next one
+    maximises the smallest round-trip distance ``d(L, v) + d(v, L)`` to those chosen.
+    """
+    from gis._dijkstra import sssp
+
+    cost = np.asarray(edge_cost, dtype=float)
+    r_indptr, r_to, r_order = reverse_csr(graph)
+    r_cost = cost[r_order]
+    k = min(k, graph.n_nodes)
+    rng = np.random.default_rng(seed)
+    start = int(rng.integers(graph.n_nodes))
+    d0 = sssp(graph.indptr, graph.edge_v, cost, start)
+    cur = int(np.argmax(np.where(np.isfinite(d0), d0, -1)))
+    nodes, dfrom, dto = [], [], []
+    score = np.full(graph.n_nodes, np.inf)
+    for _ in range(k):
+        nodes.append(cur)
+        f = sssp(graph.indptr, graph.edge_v, cost, cur)
+        t = sssp(r_indptr, r_to, r_cost, cur)
+        dfrom.append(f)
+        dto.append(t)
+        rt = f + t
+        score = np.minimum(score, np.where(np.isfinite(rt), rt, 0.0))
+        score[nodes] = -1.0
+        cur = int(np.argmax(score))
+    df, dt = np.array(dfrom), np.array(dto)
+    # a node a landmark cannot reach (or be reached from) gives no bound: zero both terms
+    bad = ~np.isfinite(df) | ~np.isfinite(dt)
+    df[bad] = 0.0
+    dt[bad] = 0.0
+    return Landmarks(np.array(nodes, dtype=np.int64), df, dt)
+
+
+def active_landmarks(lm: Landmarks, s_node: int, t_nodes: np.ndarray,
+                     count: int = ACTIVE_LANDMARKS) -> np.ndarray:
+    """Indices of the ``count`` landmarks with the best bound from ``s_node`` to the targets."""
+    b = np.zeros(lm.nodes.shape[0])
+    for t in t_nodes.tolist():
+        b = np.maximum(b, np.maximum(lm.dist_from[:, t] - lm.dist_from[:, s_node],
+                                     lm.dist_to[:, s_node] - lm.dist_to[:, t]))
+    return np.argsort(-b, kind="stable")[:count].astype(np.int64)
+
+
+# ----------------------------------------------------------------------------------------
+class _Workspace:
+    """Reusable work arrays of the compiled kernel (stamped, so never cleared)."""
+
+    def __init__(self, n_states: int, n_nodes: int, n_arcs: int):
+        self.dist = np.zeros(n_states)
+        self.pred = np.zeros(n_states, dtype=np.int64)
+        self.stamp = np.zeros(n_states, dtype=np.int32)
+        self.closed = np.zeros(n_states, dtype=np.int32)
+        self.tidx = np.full(n_states, -1, dtype=np.int64)
+        self.pot = np.zeros(n_nodes)
+        self.potstamp = np.zeros(n_nodes, dtype=np.int32)
+        self.hk = np.zeros(n_arcs + n_states + 1)
+        self.hv = np.zeros(n_arcs + n_states + 1, dtype=np.int64)
+        self.gen = 0
+
+    def next_gen(self) -> int:
+        self.gen += 1
+        if self.gen >= 2**31 - 1:
+            for a in (self.stamp, self.closed, self.potstamp):
+                a[:] = 0
+            self.gen = 1
+        return self.gen
+
+
+class Searcher:
+    """The searches of one graph: a pool of workspaces and the plain-Python arrays."""
+
+    def __init__(self, graph):
+        self.graph = graph
+        self.state_node = graph.edge_v[graph.state_edge].astype(np.int32)
+        self._pool: list[_Workspace] = []
+        self._py: tuple | None = None
+        self._lock = threading.Lock()
+
+    def _take(self) -> _Workspace:
+        with self._lock:
+            if self._pool:
+                return self._pool.pop()
+        g = self.graph
+        return _Workspace(g.n_states, g.n_nodes, g.n_turns)
+
+    def _give(self, ws: _Workspace) -> None:
+        with self._lock:
+            self._pool.append(ws)
+
+    def run(self, metric: Metric, src_state, src_cost, tgt_state, tgt_off, tgt_nodes,
+            compiled: bool | None = None):
+        """``(best cost, target index, path states)`` from sources to targets (see
+        :func:`gis._dijkstra.astar_states` for the meaning of each array)."""
+        src_state = np.asarray(src_state, dtype=np.int64)
+        src_cost = np.asarray(src_cost, dtype=float)
+        tgt_state = np.asarray(tgt_state, dtype=np.int64)
+        tgt_off = np.asarray(tgt_off, dtype=float)
+        tgt_nodes = np.unique(np.asarray(tgt_nodes, dtype=np.int64))
+        lm = metric.landmarks
+        if lm is not None and src_state.shape[0]:
+            active = active_landmarks(lm, int(self.state_node[src_state[0]]), tgt_nodes)
+            lm_from, lm_to = lm.dist_from, lm.dist_to
+        else:
+            active = np.zeros(0, dtype=np.int64)
+            lm_from = lm_to = np.zeros((1, 1))
+        if compiled is None:
+            compiled = _use_compiled()
+        if not compiled:
+            return self._run_py(metric, src_state, src_cost, tgt_state, tgt_off, tgt_nodes,
+                                lm_from, lm_to, active)
+        from gis._dijkstra import astar_states
+
+        g = self.graph
+        ws = self._take()
+        try:
+            gen = ws.next_gen()
+            best, k, path = astar_states(
+                g.turn_indptr, g.turn_to, metric.arc_cost, self.state_node, src_state,
+                src_cost, tgt_state, tgt_off, tgt_nodes, lm_from, lm_to, active, ws.dist,
+                ws.pred, ws.stamp, ws.closed, ws.tidx, ws.pot, ws.potstamp, ws.hk, ws.hv, gen)
+        finally:
+            self._give(ws)
+        return float(best), int(k), path
+
+    def _run_py(self, metric, src_state, src_cost, tgt_state, tgt_off, tgt_nodes, lm_from,
+                lm_to, active):
+        """The same A* as the compiled kernel, in plain Python (heapq, dicts)."""
+        g = self.graph
+        if self._py is None:
+            self._py = (g.turn_indptr.tolist(), g.turn_to.tolist())
+        indptr, turn_to = self._py
+        cost = metric.arc_cost.tolist()
+        if active.shape[0]:
+            pot_all = np.full(g.n_nodes, np.inf)
+            for t in tgt_nodes.tolist():
+                p = np.zeros(g.n_nodes)
+                for i in active.tolist():
+                    p = np.maximum(p, np.maximum(lm_from[i, t] - lm_from[i],
+                                                 lm_to[i] - lm_to[i, t]))
+                pot_all = np.minimum(pot_all, p)
+            pot = pot_all[self.state_node].tolist()
+        else:
+            pot = None
+        targets = {int(s): i for i, s in enumerate(tgt_state.tolist())}
+        off = tgt_off.tolist()
+        dist: dict[int, float] = {}
+        pred: dict[int, int] = {}
+        closed: set[int] = set()
+        heap: list[tuple[float, int]] = []
+        for s, c in zip(src_state.tolist(), src_cost.tolist(), strict=True):
+            if s not in dist or c < dist[s]:
+                dist[s] = c
+                pred[s] = -1
+                heapq.heappush(heap, (c + (pot[s] if pot else 0.0), s))
+        best, best_k, best_pred = float("inf"), -1, -1
+        while heap:
+            key, u = heapq.heappop(heap)
+            if u in closed:
+                continue
+            if key >= best:
+                break
+            closed.add(u)
+            d = dist[u]
+            for a in range(indptr[u], indptr[u + 1]):
+                v = turn_to[a]
+                nd = d + cost[a]
+                k = targets.get(v)
+                if k is not None and nd - off[k] < best:
+                    best, best_k, best_pred = nd - off[k], k, u
+                if v in closed:
+                    continue
+                if nd < dist.get(v, float("inf")):
+                    dist[v] = nd
+                    pred[v] = u
+                    heapq.heappush(heap, (nd + (pot[v] if pot else 0.0), v))
+        if best_k < 0:
+            return best, -1, np.zeros(0, dtype=np.int64)
+        path = [int(tgt_state[best_k])]
+        s = best_pred
+        while s >= 0:
+            path.append(s)
+            s = pred[s]
+        return best, best_k, np.array(path[::-1], dtype=np.int64)
+
+
+def _use_compiled() -> bool:
+    with _lock:
+        _state["queries"] += 1
+        if not _state["compiled"] and _state["queries"] > COMPILE_AFTER_QUERIES:
+            _state["compiled"] = True
+        return bool(_state["compiled"])
+
+
+def prepare() -> None:
+    """Compile (or load the compiled) search now and use it for every later query."""
+    from gis._dijkstra import warm_up_states
+
+    warm_up_states()
+    with _lock:
+        _state["compiled"] = True
+
+
+def use_plain_python() -> None:
+    """Go back to the plain-Python search (tests compare the two)."""
+    with _lock:
+        _state["compiled"] = False
+        _state["queries"] = 0

@@ -1,0 +1,180 @@
+"""Snap a point to the nearest point on the routable road network (NumPy only).
+
+Method: every edge (one per pair of twins) and every fragment road (roads the reader left
+out because they are not strongly connected to the rest, :mod:`gis.osm`) is cut into its
+polyline segments in a local tangent plane (:class:`gis.geodesy.LocalProjection`); points
+every :data:`SAMPLE_SPACING_M` along them are bucketed in a uniform grid of
+:data:`CELL_M` cells (sorted cell keys, so one ``searchsorted`` per grid row finds a
+block). A query gathers the samples of the block within a radius ``r``, projects the point
+exactly onto each candidate segment, and trusts the result up to ``r - h`` (``h`` is half the
+largest sample spacing: a segment closer than that has a sample within ``r``); ``r`` doubles
+until the nearest usable road lies within the trusted radius or the maximum snap distance
+is covered.
+
+It is a hand-written grid rather than :class:`scipy.spatial.cKDTree` because importing scipy
+costs about 0.4 s, which alone would exceed a command-line query's budget (issue #13); the
+grid answers a query in tens of microseconds.
+
+The answer keeps three candidates: the nearest connected road of a class that snapping may
+use (``SNAP_PREVENTION`` excludes motorways when another road is close enough), the nearest
+connected road of any class, and the nearest fragment road; :func:`gis.routing.snap_point`
+decides with them.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from gis.geodesy import LocalProjection, polyline_cumulative_m
+from gis.graph import HIGHWAY_CLASSES, RoadGraph
+
+SAMPLE_SPACING_M = 20.0
+CELL_M = 50.0
+FIRST_RADIUS_M = 60.0
+
+
+@dataclass(frozen=True)
+class Snap:
+    """A point snapped onto an edge: ``fraction`` of the edge's length from its start."""
+
+    edge: int
+    fraction: float
+    distance_m: float
+    lon_deg: float
+    lat_deg: float
+
+
+@dataclass(frozen=True)
+class Candidates:
+    """Nearest roads of a query (``None`` where none lies within the searched radius)."""
+
+    preferred: Snap | None  # connected, class allowed by snap prevention
+    any_class: Snap | None  # connected, any class
+    fragment_m: float  # distance to the nearest fragment road (inf if none)
+    fragment: int  # its index in the graph's frag_* arrays (-1 if none)
+    radius_m: float  # everything nearer than this was seen
+
+
+class Snapper:
+    """Grid index over the road and fragment segments of a graph (module docstring)."""
+
+    def __init__(self, graph: RoadGraph, spacing_m: float = SAMPLE_SPACING_M,
+                 cell_m: float = CELL_M):
+        self.graph = graph
+        self.cell_m = float(cell_m)
+        lo0, la0, lo1, la1 = graph.bounds_deg()
+        self.proj = LocalProjection(0.5 * (lo0 + lo1), 0.5 * (la0 + la1))
+        keep = (graph.edge_twin < 0) | (np.arange(graph.n_edges) < graph.edge_twin)
+        primary = np.flatnonzero(keep)
+        seg_e, p0, first = self._segments(graph.geom_offsets, primary)
+        n_frag = graph.n_fragments
+        fseg, fp0, _ = self._segments(graph.frag_geom_offsets, np.arange(n_frag))
+        x, y = self.proj.forward(graph.geom_lon_deg, graph.geom_lat_deg)
+        fx, fy = self.proj.forward(graph.frag_lon_deg, graph.frag_lat_deg)
+        self.seg_ref = np.concatenate([seg_e, -1 - fseg])  # edge id, or -1 - fragment
+        self.x0 = np.concatenate([x[p0], fx[fp0]])
+        self.y0 = np.concatenate([y[p0], fy[fp0]])
+        self.x1 = np.concatenate([x[p0 + 1], fx[fp0 + 1]])
+        self.y1 = np.concatenate([y[p0 + 1], fy[fp0 + 1]])
+        cum = polyline_cumulative_m(graph.geom_lon_deg, graph.geom_lat_deg)
+        n_road = seg_e.shape[0]
+        self.seg_start_m = np.zeros(self.seg_ref.shape[0])
+        self.seg_len_m = np.zeros(self.seg_ref.shape[0])
+        self.seg_start_m[:n_road] = cum[p0] - cum[first]
+        self.seg_len_m[:n_road] = cum[p0 + 1] - cum[p0]
+        hw = np.full(self.seg_ref.shape[0], -1, dtype=np.int16)
+        hw[:n_road] = graph.edge_highway[seg_e]
+        self.seg_highway = hw
+        self.empty = n_road == 0
+
+        seg_len_xy = np.hypot(self.x1 - self.x0, self.y1 - self.y0)
+        k = np.maximum(1, np.ceil(seg_len_xy / spacing_m).astype(np.int64))
+        sid = np.repeat(np.arange(self.seg_ref.shape[0]), k)
+        j = np.arange(sid.shape[0]) - np.repeat(np.cumsum(k) - k, k)
+        t = (j + 0.5) / k[sid]
+        sx = self.x0[sid] + t * (self.x1[sid] - self.x0[sid])
+        sy = self.y0[sid] + t * (self.y1[sid] - self.y0[sid])
+        self.half_spacing_m = 0.5 * float((seg_len_xy / k).max()) if k.size else 0.0
+        ix = np.floor(sx / self.cell_m).astype(np.int64)
+        iy = np.floor(sy / self.cell_m).astype(np.int64)
+        self.ix0 = int(ix.min()) if ix.size else 0
+        self.iy0 = int(iy.min()) if iy.size else 0
+        self.nx = int(ix.max()) - self.ix0 + 1 if ix.size else 1
+        self.ny = int(iy.max()) - self.iy0 + 1 if iy.size else 1
+        key = (ix - self.ix0) * self.ny + (iy - self.iy0)
+        order = np.argsort(key, kind="stable")
+        self.keys = key[order]
+        self.sample_seg = sid[order]
+
+    @staticmethod
+    def _segments(offsets, items):
+        counts = offsets[items + 1] - offsets[items] - 1
+        seg = np.repeat(items, counts)
+        first = np.repeat(offsets[items], counts)
+        local = np.arange(seg.shape[0]) - np.repeat(np.cumsum(counts) - counts, counts)
+        return seg, first + local, first
+
+    def _gather(self, px: float, py: float, r: float) -> np.ndarray:
+        c = self.cell_m
+        ixa = max(int(np.floor((px - r) / c)) - self.ix0, 0)
+        ixb = min(int(np.floor((px + r) / c)) - self.ix0, self.nx - 1)
+        iya = max(int(np.floor((py - r) / c)) - self.iy0, 0)
+        iyb = min(int(np.floor((py + r) / c)) - self.iy0, self.ny - 1)
+        if ixa > ixb or iya > iyb:
+            return np.zeros(0, dtype=np.int64)
+        rows = np.arange(ixa, ixb + 1) * self.ny
+        lo = np.searchsorted(self.keys, rows + iya)
+        hi = np.searchsorted(self.keys, rows + iyb, side="right")
+        n = hi - lo
+        if n.sum() == 0:
+            return np.zeros(0, dtype=np.int64)
+        idx = np.repeat(lo - np.cumsum(n) + n, n) + np.arange(n.sum())
+        return np.unique(self.sample_seg[idx])
+
+    def query(self, lat_deg: float, lon_deg: float, max_m: float,
+              prevent: tuple[str, ...] = ()) -> Candidates:
+        """The nearest roads of a point (see :class:`Candidates`), searching up to ``max_m``."""
+        px, py = (float(v) for v in self.proj.forward(lon_deg, lat_deg))
+        codes = np.array([HIGHWAY_CLASSES.index(h) for h in prevent], dtype=np.int16)
+        r = FIRST_RADIUS_M
+        h = self.half_spacing_m
+        while True:
+            pref, anyc, frag_m, frag = self._best(self._gather(px, py, r + h), px, py, codes)
+            if (pref is not None and pref.distance_m <= r) or r >= max_m:
+                return Candidates(pref, anyc, frag_m, frag, r)
+            r = min(2 * r, max_m)
+
+    def _best(self, cand, px, py, codes):
+        if cand.shape[0] == 0:
+            return None, None, np.inf, -1
+        x0, y0 = self.x0[cand], self.y0[cand]
+        dx, dy = self.x1[cand] - x0, self.y1[cand] - y0
+        l2 = dx * dx + dy * dy
+        t = np.clip(np.divide((px - x0) * dx + (py - y0) * dy, l2, out=np.zeros_like(l2),
+                              where=l2 > 0), 0.0, 1.0)
+        fx, fy = x0 + t * dx, y0 + t * dy
+        dist = np.hypot(fx - px, fy - py)
+        ref = self.seg_ref[cand]
+        road = ref >= 0
+        out: list = []
+        allowed = road & ~np.isin(self.seg_highway[cand], codes)
+        for mask in (allowed, road):
+            if not mask.any():
+                out.append(None)
+                continue
+            b = int(np.flatnonzero(mask)[np.argmin(dist[mask])])
+            s = int(cand[b])
+            e = int(self.seg_ref[s])
+            length = float(self.graph.edge_length_m[e])
+            pos = self.seg_start_m[s] + t[b] * self.seg_len_m[s]
+            frac = min(max(pos / length, 0.0), 1.0) if length > 0 else 0.0
+            lon, lat = self.proj.inverse(fx[b], fy[b])
+            out.append(Snap(e, frac, float(dist[b]), float(lon), float(lat)))
+        if (~road).any():
+            b = int(np.flatnonzero(~road)[np.argmin(dist[~road])])
+            out += [float(dist[b]), int(-1 - ref[b])]
+        else:
+            out += [np.inf, -1]
+        return tuple(out)
