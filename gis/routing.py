@@ -11,10 +11,11 @@ Defaults, stated once:
 * snapping is to the nearest point on an edge of the routable network (the largest strongly
   connected part of the turn-expanded graph, :mod:`gis.osm`), see :mod:`gis.snapping`. If a
   road the reader left out (a *fragment*: gated, clipped by the extract, reachable only
-  through a forbidden turn) lies more than :data:`FRAGMENT_MARGIN_M` = 50 m nearer than the
-  nearest connected road, the point is on that fragment and snapping elsewhere would
-  silently route from somewhere else: :class:`~gis.errors.DisconnectedRoadError` says so,
-  with both distances;
+  through a forbidden turn) lies within :data:`FRAGMENT_SNAP_M` = 100 m of the point and more
+  than :data:`FRAGMENT_MARGIN_M` = 50 m nearer than the nearest connected road, the point is
+  at that fragment, and snapping elsewhere would silently route from somewhere else:
+  :class:`~gis.errors.DisconnectedRoadError` says so, with both distances. A fragment
+  farther away is only mentioned when no connected road lies within the snap distance;
 * an endpoint within :data:`NODE_SNAP_M` = 1 mm of a node starts or ends *at the node*: every
   edge out of (into) it may be used, at no cost; elsewhere on an edge, both directions of a
   two-way edge are tried;
@@ -60,6 +61,7 @@ __all__ = ["COSTS", "MAX_SNAP_M", "SNAP_PREVENTION", "Route", "Snap", "edge_time
 MAX_SNAP_M = 500.0
 SNAP_PREVENTION: tuple[str, ...] = ("motorway", "motorway_link")
 FRAGMENT_MARGIN_M = 50.0
+FRAGMENT_SNAP_M = 100.0
 NODE_SNAP_M = 1e-3
 COSTS = ("distance", "time")
 #: Largest ``max_snap_m`` accepted [m].
@@ -217,7 +219,8 @@ def snap_point(region, lat_deg: float, lon_deg: float, max_snap_m: float = MAX_S
         s = c.any_class
     where = f"{label} ({lat_deg:.6f}, {lon_deg:.6f}) (lat, lon)"
     frag = ""
-    if c.fragment >= 0 and c.fragment_m + FRAGMENT_MARGIN_M < (s.distance_m if s else np.inf):
+    near_frag = c.fragment_m <= FRAGMENT_SNAP_M or s is None
+    if near_frag and c.fragment >= 0 and c.fragment_m + FRAGMENT_MARGIN_M < (s.distance_m if s else np.inf):
         f = c.fragment
         frag = (f"{where} is {c.fragment_m:.0f} m from "
                 f"{_road_label(g, int(g.frag_name[f]), 'road')} (OSM way {int(g.frag_way_id[f])}), "
@@ -226,13 +229,18 @@ def snap_point(region, lat_deg: float, lon_deg: float, max_snap_m: float = MAX_S
                 "off by the map's edge, or reachable only through forbidden turns)")
     if s is None:
         near = c.any_class
-        nearest = (f"the nearest connected road, {_road_label(g, int(g.edge_name[near.edge]), g.highway_of(near.edge))}, "
-                   f"is {near.distance_m:.0f} m away" if near is not None
-                   else f"no connected road lies within {c.radius_m:.0f} m")
-        msg = (f"{frag}; " if frag else f"{where}: ") + (
-            f"{nearest} (max snap distance {max_snap_m:.0f} m); move the point nearer to a "
-            "road or raise max_snap_m")
-        raise (DisconnectedRoadError if frag else SnapDistanceError)(msg)
+        if near is None or near.distance_m > c.radius_m:  # measure beyond the limit
+            far = snapper(region).query(lat_deg, lon_deg, 1e6, ())
+            near = far.any_class
+        nearest = (f"is {near.distance_m:.0f} m from the nearest connected road, "
+                   f"{_road_label(g, int(g.edge_name[near.edge]), g.highway_of(near.edge))}, "
+                   f"of region {region.name!r}" if near is not None
+                   else f"has no connected road of region {region.name!r} near it")
+        msg = f"{where} {nearest} (max snap distance {max_snap_m:.0f} m)"
+        if frag:
+            msg = f"{msg}; it {frag[len(where) + 1:]}"
+        raise (DisconnectedRoadError if frag else SnapDistanceError)(
+            msg + "; move the point nearer to a road or raise max_snap_m")
     if frag:
         raise DisconnectedRoadError(
             f"{frag}; the nearest connected road, "

@@ -12,12 +12,7 @@ import pytest
 from gis.errors import BadCostError, NoRouteError, OutsideRegionError, SnapDistanceError
 from gis.geodesy import distance_m
 from gis.graph import RoadGraph
-from gis.routing import (
-    SIGNAL_PENALTY_S,
-    edge_time_s,
-    route,
-    shortest_path,
-)
+from gis.routing import edge_time_s, route, shortest_path
 
 NODE = {1: (40.0, -83.0), 2: (40.0, -82.999), 3: (40.0, -82.9975), 4: (40.0012, -83.0),
         5: (40.0012, -82.999), 6: (40.0012, -82.998)}
@@ -57,12 +52,13 @@ def test_tiny_time_cost_avoids_the_signal(tiny_region):
     by_distance = route(tiny_region, NODE[1], NODE[6], cost="distance")
     by_time = route(tiny_region, NODE[1], NODE[6], cost="time")
     assert osm_path(tiny_region, by_distance) == [1, 2, 5, 6]
-    assert osm_path(tiny_region, by_time) == [1, 4, 5, 6]  # skips the 10 s signal at B
+    # via the signal at B: expected wait 0.5 x 20 s alone exceeds the detour's extra cruise
+    # time (about 50 m at 25 mph, 5 s) and its extra turn
+    assert osm_path(tiny_region, by_time) == [1, 4, 5, 6]
     assert by_time.time_s < by_distance.time_s
-    # time of the distance route: free-flow + one signal
     g = tiny_region.graph
-    free = float((g.edge_length_m[by_distance.edge_ids] / g.edge_speed_limit_mps[by_distance.edge_ids]).sum())
-    assert by_distance.time_s == pytest.approx(free + SIGNAL_PENALTY_S)
+    cruise = float((g.edge_length_m[by_distance.edge_ids] / (0.95 * g.edge_speed_limit_mps[by_distance.edge_ids])).sum())
+    assert by_distance.time_s > cruise + 0.5 * 20.0  # at least the expected signal wait
     assert by_time.total_cost == pytest.approx(by_time.time_s)
 
 
@@ -118,8 +114,10 @@ def test_outside_region_error_names_point_and_region(tiny_region):
 
 
 def test_snap_distance_error(tiny_region):
-    # inside the bounds, ~60 m from the nearest road
-    with pytest.raises(SnapDistanceError, match=r"destination .* is \d+ m from .*'tiny' .*max snap distance 30 m"):
+    # inside the bounds, 41 m from East Ave (C-F): at lat 40.0006 the road is 0.0005 deg of
+    # longitude (42.6 m) east of the point and runs 42.6 m west per 133 m north, so the
+    # perpendicular distance is 42.6 * 133 / hypot(133, 42.6) = 40.6 m
+    with pytest.raises(SnapDistanceError, match=r"destination .* is 41 m from the nearest connected road, 'East Ave', of region 'tiny' \(max snap distance 30 m\)"):
         route(tiny_region, NODE[1], (40.0006, -82.99825), max_snap_m=30)
 
 
