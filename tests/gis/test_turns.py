@@ -31,6 +31,22 @@ def _ends(g, snap):
     return out
 
 
+def _near_pairs(lon, lat, n, seed, radius_m=1500.0, weight=None):
+    """``n`` random index pairs at most ``radius_m`` apart (local routes keep the networkx
+    reference fast); with ``weight``, the first of each pair is drawn near flagged items."""
+    rng = np.random.default_rng(seed)
+    kx = 111_320 * np.cos(np.radians(float(np.mean(lat))))
+    out = []
+    pool = np.flatnonzero(weight) if weight is not None else np.arange(lon.shape[0])
+    while len(out) < n:
+        a = int(pool[rng.integers(pool.shape[0])])
+        d = np.hypot((lon - lon[a]) * kx, (lat - lat[a]) * 110_950)
+        near = np.flatnonzero((d < radius_m) & (d > 50))
+        if near.size:
+            out.append((a, int(near[rng.integers(near.size)])))
+    return out
+
+
 def _undirected(g, e):
     return {int(e), int(g.edge_twin[e])} - {-1}
 
@@ -114,9 +130,9 @@ def test_via_way_restriction_portland(setups):
         # reference: shortest simple paths until one avoids from -> via... -> to
         h = lg.copy()
         for e, f in _ends(g, so):
-            h.add_edge("S", ref.first_state(g, e), w=(1 - f) * g.edge_length_m[e])
+            h.add_edge("S", ref.first_state(h, e), w=(1 - f) * g.edge_length_m[e])
         for e, f in _ends(g, sd):
-            for s in ref.end_states(g, e):
+            for s in ref.end_states(e):
                 for p in list(h.predecessors(s)) if s in h else []:
                     h.add_edge(p, ("end", e), w=f * g.edge_length_m[e])
             h.add_edge(("end", e), "T", w=0.0)
@@ -139,11 +155,7 @@ def test_endpoints_on_nodes_start_and_end_there(setups, seed):
     restriction applies there; issue #13 item 2 found one-way first edges driven in full)."""
     region, _, _, lg, _ = setups["columbus"]
     g = region.graph
-    rng = np.random.default_rng(seed)
-    pairs = rng.integers(0, g.n_nodes, size=(25, 2))
-    for a, b in pairs.tolist():
-        if a == b:
-            continue
+    for a, b in _near_pairs(g.node_lon_deg, g.node_lat_deg, 15, seed):
         r = route(region, (g.node_lat_deg[a], g.node_lon_deg[a]),
                   (g.node_lat_deg[b], g.node_lon_deg[b]), snap_prevention=())
         if r.origin_snap_m > 1e-6 or r.destination_snap_m > 1e-6:
@@ -154,3 +166,36 @@ def test_endpoints_on_nodes_start_and_end_there(setups, seed):
         assert r.length_m == pytest.approx(d_ref, rel=1e-9), (a, b)
         assert r.node_ids[0] == a and r.node_ids[-1] == b
         assert r.start_fraction == 0.0 and r.end_fraction == 1.0
+
+
+def test_driveways_and_parking_aisles_only_at_the_ends(setups):
+    """Random routes in Columbus: edges off the through network (driveways, parking aisles,
+    destination-only roads) appear only at the start or the end of a route, never between two
+    through roads; some pairs would take such a shortcut without the rule, and every route
+    equals the reference with the rule."""
+    region, _, turns, lg, _ = setups["columbus"]
+    g = region.graph
+    assert g.edge_end_only.sum() > 500  # the extract has many
+    assert not g.edge_through[g.edge_end_only].any()
+    no_phases = ref.line_graph(g, turns, phases=False)
+    mid_lon = 0.5 * (g.node_lon_deg[g.edge_u] + g.node_lon_deg[g.edge_v])
+    mid_lat = 0.5 * (g.node_lat_deg[g.edge_u] + g.node_lat_deg[g.edge_v])
+    shortcuts = 0
+    for e1, e2 in _near_pairs(mid_lon, mid_lat, 30, 11, weight=~g.edge_through):
+        if _undirected(g, e1) & _undirected(g, e2):
+            continue
+        a, b = _midpoint(g, e1), _midpoint(g, e2)
+        so = snap_point(region, *a, snap_prevention=())
+        sd = snap_point(region, *b, snap_prevention=())
+        if so.edge == sd.edge or so.edge == g.edge_twin[sd.edge]:
+            continue
+        r = route(region, a, b, snap_prevention=())
+        through = g.edge_through[r.edge_ids]
+        if through.any():
+            first, last = np.flatnonzero(through)[[0, -1]]
+            assert through[first:last + 1].all(), "a route passes through an end-only road"
+        d_ref, _ = ref.reference_length(g, lg, _ends(g, so), _ends(g, sd))
+        assert r.length_m == pytest.approx(d_ref, rel=1e-9)
+        d_free, path = ref.reference_length(g, no_phases, _ends(g, so), _ends(g, sd))
+        shortcuts += d_free < d_ref - 1e-6
+    assert shortcuts >= 1

@@ -78,8 +78,9 @@ def via_node_turns(g, rels):
     return out
 
 
-def line_graph(g, turns):
-    """networkx DiGraph of the allowed turns (weights: length of the edge entered)."""
+def line_graph(g, turns, phases: bool = True):
+    """networkx DiGraph of the allowed turns (weights: length of the edge entered);
+    ``phases=False`` treats every edge as a through road (driveway shortcuts allowed)."""
     forbidden = set()
     for r, _via, frm, to in turns:
         for e in frm:
@@ -88,7 +89,7 @@ def line_graph(g, turns):
                 if (r.kind == "no" and f in to) or (r.kind == "only" and f not in to):
                     forbidden.add((e, f))
     length = g.edge_length_m.tolist()
-    through = g.edge_through.tolist()
+    through = g.edge_through.tolist() if phases else [True] * g.n_edges
     arcs = []
     for e in range(g.n_edges):
         v = int(g.edge_v[e])
@@ -110,12 +111,14 @@ def line_graph(g, turns):
     return lg
 
 
-def first_state(g, e):
-    return ("B", e) if g.edge_through[e] else ("A", e)
+def first_state(lg, e):
+    """The line-graph node a route starting on edge ``e`` is in."""
+    return ("B", e) if ("B", e) in lg else ("A", e)
 
 
-def end_states(g, e):
-    return [("B", e)] if g.edge_through[e] else [("A", e), ("C", e)]
+def end_states(e):
+    """The line-graph nodes a route can end on edge ``e`` in (those that exist)."""
+    return [("A", e), ("B", e), ("C", e)]
 
 
 def reference_length(g, lg, src, dst):
@@ -127,12 +130,12 @@ def reference_length(g, lg, src, dst):
     """
     length = g.edge_length_m
     for e, f in src:
-        lg.add_edge("S", first_state(g, e), w=(1.0 - f) * float(length[e]))
+        lg.add_edge("S", first_state(lg, e), w=(1.0 - f) * float(length[e]))
     ends = []
     for e, f in dst:
         ends.append(("end", e))
         lg.add_edge(("end", e), "T", w=0.0)
-        for s in end_states(g, e):
+        for s in end_states(e):
             if s in lg:
                 for p in list(lg.predecessors(s)):
                     if p[0] != "end":
