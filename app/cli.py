@@ -9,7 +9,25 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import re
 import sys
+
+#: ``LAT,LON`` (and ``LAT LON`` pairs split by a comma) that may begin with a minus sign.
+_COORDINATE = re.compile(r"^\s*-?\d+(\.\d*)?\s*,\s*-?\d+(\.\d*)?\s*$")
+
+
+class Parser(argparse.ArgumentParser):
+    """argparse that reads ``--from -33.9,18.4`` like ``--from=-33.9,18.4``.
+
+    Plain argparse takes any word starting with ``-`` for an option unless it is a bare
+    negative number; a coordinate pair is never an option, so it is read as a value.
+    Sub-command parsers inherit the class.
+    """
+
+    def _parse_optional(self, arg_string):
+        if _COORDINATE.match(arg_string):
+            return None
+        return super()._parse_optional(arg_string)
 
 # Order here is the order in --help.
 COMMAND_MODULES = [
@@ -25,7 +43,7 @@ COMMAND_MODULES = [
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = Parser(
         prog="phev-planner",
         description="Plan how a plug-in hybrid spends its battery on a trip (route, grade, "
         "velocity, power split, CO2).",

@@ -40,7 +40,7 @@ _ARRAY_FIELDS = (
     "edge_oneway", "edge_way_id", "edge_twin", "geom_offsets", "geom_lon_deg", "geom_lat_deg",
     "strings", "edge_end_only", "edge_through", "state_edge", "turn_indptr", "turn_to",
     "turn_angle_deg", "frag_geom_offsets", "frag_lon_deg", "frag_lat_deg", "frag_way_id",
-    "frag_name", "frag_piece_size", "restriction_counts",
+    "frag_name", "frag_piece_size", "restriction_counts", "node_neighbours",
 )
 
 
@@ -78,6 +78,7 @@ class RoadGraph:
         polylines, ``frag_way_id`` (OSM way), ``frag_name`` (index into ``strings``),
         ``frag_piece_size`` (number of road pieces in its connected fragment).
     restriction_counts : int64 (3,)  turn restrictions read, applied, not applicable.
+    node_neighbours : int32 (n,)  distinct neighbouring nodes (in or out), ``node_degree``.
     source_sha256 : str  checksum of the OSM file the graph was built from.
     country : str  ISO code used for speed defaults ("" if none).
     nodes_dropped : int  nodes outside the largest strongly connected component.
@@ -119,6 +120,7 @@ class RoadGraph:
     frag_name: np.ndarray = None  # type: ignore[assignment]  # filled in __post_init__
     frag_piece_size: np.ndarray = None  # type: ignore[assignment]  # filled in __post_init__
     restriction_counts: np.ndarray = None  # type: ignore[assignment]  # filled in __post_init__
+    node_neighbours: np.ndarray = None  # type: ignore[assignment]  # filled in __post_init__
     source_sha256: str = ""
     country: str = ""
     nodes_dropped: int = 0
@@ -131,6 +133,14 @@ class RoadGraph:
             if getattr(self, name) is None:
                 object.__setattr__(self, name, value)
         m = self.n_edges
+        if self.node_neighbours is None:
+            n = self.n_nodes
+            pairs = np.concatenate([
+                np.stack([self.edge_u, self.edge_v], 1),
+                np.stack([self.edge_v, self.edge_u], 1)]).astype(np.int64)
+            pairs = pairs[pairs[:, 0] != pairs[:, 1]]
+            key = np.unique(pairs[:, 0] * (n + 1) + pairs[:, 1])
+            put("node_neighbours", np.bincount(key // (n + 1), minlength=n).astype(np.int32))
         put("edge_end_only", np.zeros(m, dtype=bool))
         for name, dt in (("frag_lon_deg", np.float64), ("frag_lat_deg", np.float64),
                          ("frag_way_id", np.int64), ("frag_name", np.int32),
@@ -188,15 +198,7 @@ class RoadGraph:
     @property
     def node_degree(self) -> np.ndarray:
         """Number of distinct neighbouring nodes (in or out), per node."""
-        if "degree" not in self._lazy:
-            pairs = np.concatenate([
-                np.stack([self.edge_u, self.edge_v], 1),
-                np.stack([self.edge_v, self.edge_u], 1)]).astype(np.int64)
-            pairs = pairs[pairs[:, 0] != pairs[:, 1]]
-            key = np.unique(pairs[:, 0] * (self.n_nodes + 1) + pairs[:, 1])
-            self._lazy["degree"] = np.bincount(key // (self.n_nodes + 1),
-                                               minlength=self.n_nodes).astype(np.int32)
-        return self._lazy["degree"]
+        return self.node_neighbours
 
     def bounds_deg(self) -> tuple[float, float, float, float]:
         """``(min_lon, min_lat, max_lon, max_lat)`` [deg] of the nodes and geometry."""

@@ -116,7 +116,7 @@ def _metric(region, cost: str, edge_cost):
         from gis.traveltime import MODEL_VERSION, arc_delay_s
 
         c = edge_time_s(g)
-        arc = c[g.state_edge[g.turn_to]] + arc_delay_s(g)
+        arc = c[g.state_edge[g.turn_to]] + _arc_delay(region)
         m = Metric(cost, c, arc, _landmarks(region, f"time-{MODEL_VERSION}", c))
     else:
         known = sorted(set(COSTS) | {k[7:] for k in region._cache if str(k).startswith("metric:")})
@@ -506,12 +506,20 @@ def _assemble(region, pieces, path, cost_name: str, total_cost: float, o: Snap, 
     frac = np.array([p[2] - p[1] for p in pieces])
     lens = frac * g.edge_length_m[edges]
     edge_start = np.concatenate([[0.0], np.cumsum(lens)])
-    t_cruise = cruise_s(g)
+    t_cruise = region._cache.get("cruise_s")
+    if t_cruise is None:
+        t_cruise = region._cache["cruise_s"] = cruise_s(g)
     time_s = float((frac * t_cruise[edges]).sum()) + ends_s(g, int(edges[0]), int(edges[-1]))
     if path is not None and path.shape[0] > 1:
         arc_key = _index(region)[4]
         arcs = np.searchsorted(arc_key, path[:-1] * g.n_states + path[1:])
-        time_s += float(_arc_delay(region)[arcs].sum())
+        delay = region._cache.get("arc_delay")
+        if delay is not None:
+            time_s += float(delay[arcs].sum())
+        else:  # only this route's turns (a one-off query need not price every turn)
+            from gis.traveltime import arc_delay_s
+
+            time_s += float(arc_delay_s(g, arcs).sum())
     if cost_name == "time":
         total_cost = time_s
 

@@ -13,7 +13,9 @@ is covered.
 
 It is a hand-written grid rather than :class:`scipy.spatial.cKDTree` because importing scipy
 costs about 0.4 s, which alone would exceed a command-line query's budget (issue #13); the
-grid answers a query in tens of microseconds.
+grid answers a query in tens of microseconds. Building it takes longer than two brute-force
+queries over every segment, so the first :data:`BRUTE_FORCE_QUERIES` queries of a snapper
+(one command-line route) are answered by brute force and the grid is built after them.
 
 The answer keeps three candidates: the nearest connected road of a class that snapping may
 use (``SNAP_PREVENTION`` excludes motorways when another road is close enough), the nearest
@@ -33,6 +35,8 @@ from gis.graph import HIGHWAY_CLASSES, RoadGraph
 SAMPLE_SPACING_M = 20.0
 CELL_M = 50.0
 FIRST_RADIUS_M = 60.0
+#: Queries answered by brute force before the grid is built (a one-off route needs two).
+BRUTE_FORCE_QUERIES = 2
 
 
 @dataclass(frozen=True)
@@ -89,8 +93,13 @@ class Snapper:
         self.seg_highway = hw
         self.empty = n_road == 0
 
+        self.spacing_m = float(spacing_m)
+        self.keys: np.ndarray | None = None
+        self.queries = 0
+
+    def _build_grid(self) -> None:
         seg_len_xy = np.hypot(self.x1 - self.x0, self.y1 - self.y0)
-        k = np.maximum(1, np.ceil(seg_len_xy / spacing_m).astype(np.int64))
+        k = np.maximum(1, np.ceil(seg_len_xy / self.spacing_m).astype(np.int64))
         sid = np.repeat(np.arange(self.seg_ref.shape[0]), k)
         j = np.arange(sid.shape[0]) - np.repeat(np.cumsum(k) - k, k)
         t = (j + 0.5) / k[sid]
@@ -138,6 +147,12 @@ class Snapper:
         """The nearest roads of a point (see :class:`Candidates`), searching up to ``max_m``."""
         px, py = (float(v) for v in self.proj.forward(lon_deg, lat_deg))
         codes = np.array([HIGHWAY_CLASSES.index(h) for h in prevent], dtype=np.int16)
+        self.queries += 1
+        if self.keys is None and self.queries <= BRUTE_FORCE_QUERIES:
+            every = np.arange(self.seg_ref.shape[0])
+            return Candidates(*self._best(every, px, py, codes), np.inf)
+        if self.keys is None:
+            self._build_grid()
         r = FIRST_RADIUS_M
         h = self.half_spacing_m
         while True:

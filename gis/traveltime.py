@@ -157,18 +157,20 @@ def edge_time_s(graph) -> np.ndarray:
     return graph.edge_length_m / cruise_speed_mps(graph.edge_speed_limit_mps)
 
 
-def arc_delay_s(graph) -> np.ndarray:
-    """Expected delay [s] of every turn (arc) of the turn-expanded graph."""
+def arc_delay_s(graph, arcs=None) -> np.ndarray:
+    """Expected delay [s] of the turns (arcs) ``arcs`` of the turn-expanded graph (all if None)."""
     from gis.profile import TURN_ANGLE_DEG
 
-    src = np.repeat(np.arange(graph.n_states), np.diff(graph.turn_indptr))
+    arcs = np.arange(graph.n_turns) if arcs is None else np.asarray(arcs, dtype=np.int64)
+    src = np.searchsorted(graph.turn_indptr, arcs, side="right") - 1
     e_in = graph.state_edge[src]
-    e_out = graph.state_edge[graph.turn_to]
+    e_out = graph.state_edge[graph.turn_to[arcs]]
     node = graph.edge_v[e_in]
-    v = cruise_speed_mps(graph.edge_speed_limit_mps)
-    ang = graph.turn_angle_deg.astype(float)
+    speed = graph.edge_speed_limit_mps
+    v_in, v_out = cruise_speed_mps(speed[e_in]), cruise_speed_mps(speed[e_out])
+    ang = graph.turn_angle_deg[arcs].astype(float)
     is_turn = (graph.node_degree[node] >= 3) & (np.abs(ang) >= TURN_ANGLE_DEG)
-    return node_delay_s(v[e_in], v[e_out], ang, is_turn, graph.node_flags[node])
+    return node_delay_s(v_in, v_out, ang, is_turn, graph.node_flags[node])
 
 
 def ends_s(graph, first_edge: int, last_edge: int) -> float:

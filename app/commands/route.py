@@ -21,9 +21,13 @@ def register(subparsers) -> None:
         description="Route between two points of a region (uniform-cost search on the "
         "OpenStreetMap road graph). Map data © OpenStreetMap contributors.")
     p.add_argument("--region", required=True, help="bundled region name (columbus, portland, andorra)")
+    p.epilog = ("Coordinates are LAT,LON in degrees; a negative one may follow the flag "
+                "directly (--from -33.9,18.4).")
     p.add_argument("--from", dest="origin", required=True, type=latlon, metavar="LAT,LON")
     p.add_argument("--to", dest="destination", required=True, type=latlon, metavar="LAT,LON")
-    p.add_argument("--cost", choices=("distance", "time"), default="distance")
+    p.add_argument("--cost", choices=("distance", "time", "co2"), default="distance",
+                   help="minimise length, travel time (turns, signals and stops included) or "
+                   "the predicted CO2 of the default vehicle (as `plan --route-cost co2`)")
     p.add_argument("--max-snap-m", type=float, default=500.0,
                    help="maximum distance from a point to the road [m] (default 500)")
     out = p.add_mutually_exclusive_group()
@@ -37,7 +41,15 @@ def run(args) -> int:
     from gis.routing import route
 
     region = load_region(args.region)
-    r = route(region, args.origin, args.destination, cost=args.cost, max_snap_m=args.max_snap_m)
+    if args.cost == "co2":
+        from app.services.planner import eco_edge_cost_g
+        from simcore.vehicle import load_vehicle
+
+        r = route(region, args.origin, args.destination, cost="co2",
+                  edge_cost=eco_edge_cost_g(region, load_vehicle()), max_snap_m=args.max_snap_m)
+    else:
+        r = route(region, args.origin, args.destination, cost=args.cost,
+                  max_snap_m=args.max_snap_m)
     if args.geojson:
         print(json.dumps(r.to_geojson()))
         return 0
@@ -45,7 +57,10 @@ def run(args) -> int:
         print(json.dumps(r.summary(), indent=2))
         return 0
     print(f"route in {region.name} by {r.cost}: {r.length_m / 1000:.2f} km, "
-          f"free-flow {r.time_s / 60:.1f} min")
+          f"about {r.time_s / 60:.1f} min (turns, signals and stops included)")
+    if max(r.origin_snap_m, r.destination_snap_m) >= 1.0:
+        print(f"origin {r.origin_snap_m:.0f} m and destination {r.destination_snap_m:.0f} m "
+              "from the road")
     print(f"{'road':<44} {'ref':<10} {'km':>7}")
     for leg in r.itinerary:
         name = leg["name"] or f"({leg['highway']})"

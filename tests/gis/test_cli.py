@@ -2,28 +2,25 @@
 
 from __future__ import annotations
 
-import argparse
 import json
 
 import pytest
 
-from app.commands import elevation, route
+from app.cli import build_parser, main
 from app.errors import is_user_error
 from gis.errors import (
     DemCoverageError,
     NoRouteError,
     OutsideRegionError,
+    SameEndpointsError,
     SnapDistanceError,
     UnknownRegionError,
 )
 
 
 def run(argv):
-    parser = argparse.ArgumentParser()
-    sub = parser.add_subparsers()
-    route.register(sub)
-    elevation.register(sub)
-    args = parser.parse_args(argv)
+    """Parse with the real ``phev-planner`` parser, run the command, let errors propagate."""
+    args = build_parser().parse_args(argv)
     return args.func(args)
 
 
@@ -40,6 +37,7 @@ def test_route_json_and_geojson(capsys, columbus):
          "--to", "40.0309,-83.0291", "--cost", "time", "--json"])
     data = json.loads(capsys.readouterr().out)
     assert data["cost"] == "time" and data["time_s"] == pytest.approx(data["total_cost"])
+    assert data["time_s"] > data["length_m"] / 30  # turns, signals, stops: never above 30 m/s
     run(["route", "--region", "columbus", "--from", "39.9981,-83.0400",
          "--to", "40.0309,-83.0291", "--geojson"])
     f = json.loads(capsys.readouterr().out)
@@ -70,5 +68,37 @@ def test_bad_inputs_are_user_errors(columbus):
         run(["elevation", "--region", "portland"])
     with pytest.raises(SystemExit):
         run(["route", "--region", "columbus", "--from", "north", "--to", "3,4"])
-    for exc in (SnapDistanceError("x"), NoRouteError("x")):
+    for exc in (SnapDistanceError("x"), NoRouteError("x"), SameEndpointsError("x")):
         assert is_user_error(exc)
+
+
+def test_negative_coordinates_after_the_flag(capsys, columbus):
+    """``--from -33.9,18.4`` is a value, like ``--from=-33.9,18.4`` (issue #13 item 5): both
+    reach the region check, which names the point; a swapped pair is caught the same way."""
+    for argv in (["--from", "-33.9,18.4"], ["--from=-33.9,18.4"]):
+        assert main(["route", "--region", "columbus", *argv, "--to", "40.0309,-83.0291"]) == 2
+        err = capsys.readouterr().err
+        assert "origin (-33.900000, 18.400000) (lat, lon) is outside region 'columbus'" in err
+    assert main(["route", "--region", "columbus", "--from", "-83.0400,39.9981",
+                 "--to", "40.0309,-83.0291"]) == 2
+    assert "origin (-83.040000, 39.998100)" in capsys.readouterr().err
+    # a negative longitude first in --points (nargs="+") is read as a value too
+    assert main(["elevation", "--region", "portland", "--points", "45.4986,-122.7083",
+                 "--json"]) == 0
+    capsys.readouterr()
+    with pytest.raises(SystemExit):  # a real unknown option still fails
+        build_parser().parse_args(["route", "--region", "columbus", "--frm", "1,2"])
+
+
+def test_same_origin_and_destination_is_a_clear_error(capsys, columbus):
+    assert main(["route", "--region", "columbus", "--from", "39.9981,-83.0400",
+                 "--to", "39.9981,-83.0400"]) == 2
+    err = capsys.readouterr().err
+    assert "snap to the same point" in err and "give two different places" in err
+
+
+def test_route_by_co2(capsys, columbus):
+    assert main(["route", "--region", "columbus", "--from", "39.9981,-83.0400",
+                 "--to", "40.0309,-83.0291", "--cost", "co2", "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["cost"] == "co2" and data["total_cost"] > 0 and data["length_m"] > 4000
