@@ -12,13 +12,17 @@ ENV PYTHONDONTWRITEBYTECODE=1 \
     PHEV_DATA_DIR=/data \
     NUMBA_CACHE_DIR=/tmp/numba-cache
 
+# The API image installs no extra; the Dask scheduler/workers of compose.yaml build this file
+# with EXTRAS="[sweep]" (dask[distributed], pyarrow, pyyaml) as a second image.
+ARG EXTRAS=""
 WORKDIR /app
 # The bundled data (road graphs, DEMs, cycles, vehicles) is package data of gis/ and simcore/.
 COPY pyproject.toml README.md ./
 COPY app ./app
 COPY gis ./gis
 COPY simcore ./simcore
-RUN pip install . \
+COPY research ./research
+RUN pip install ".${EXTRAS}" \
  && useradd --system --uid 10001 --home-dir /data --create-home phev \
  && mkdir -p /tmp/numba-cache && chown phev /tmp/numba-cache
 
