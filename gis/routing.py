@@ -71,10 +71,11 @@ MAX_SNAP_LIMIT_M = 5000.0
 # --------------------------------------------------------------------------------------
 # costs
 def edge_time_s(graph: RoadGraph) -> np.ndarray:
-    """Cruise time [s] of each edge (:func:`gis.traveltime.edge_time_s`)."""
+    """Time [s] to drive each edge at cruise speed, curves included
+    (:func:`gis.traveltime.edge_time_s`); turns, signals and stops come on top."""
     from gis.traveltime import edge_time_s as _edge_time_s
 
-    return _edge_time_s(graph)
+    return _edge_time_s(graph, with_curves=True)
 
 
 def _searcher(region):
@@ -115,7 +116,7 @@ def _metric(region, cost: str, edge_cost):
     elif cost == "time":
         from gis.traveltime import MODEL_VERSION, arc_delay_s
 
-        c = edge_time_s(g)
+        c = _cruise_s(region)
         arc = c[g.state_edge[g.turn_to]] + _arc_delay(region)
         m = Metric(cost, c, arc, _landmarks(region, f"time-{MODEL_VERSION}", c))
     else:
@@ -377,6 +378,16 @@ def _index(region):
     return ix
 
 
+def _cruise_s(region) -> np.ndarray:
+    """Per-edge time [s] at cruise speed with curve losses (cached per region)."""
+    c = region._cache.get("cruise_s")
+    if c is None:
+        from gis.traveltime import edge_time_s as _edge_time_s
+
+        c = region._cache["cruise_s"] = _edge_time_s(region.graph, with_curves=True)
+    return c
+
+
 def _arc_delay(region) -> np.ndarray:
     d = region._cache.get("arc_delay")
     if d is None:
@@ -498,8 +509,7 @@ def _edge_piece(graph: RoadGraph, e: int, f0: float, f1: float):
 
 
 def _assemble(region, pieces, path, cost_name: str, total_cost: float, o: Snap, d: Snap) -> Route:
-    from gis.traveltime import edge_time_s as cruise_s
-    from gis.traveltime import ends_s
+    from gis.traveltime import TRAFFIC_FACTOR, ends_s
 
     g = region.graph
     edges = np.array([p[0] for p in pieces], dtype=np.int64)
@@ -507,9 +517,14 @@ def _assemble(region, pieces, path, cost_name: str, total_cost: float, o: Snap, 
     lens = frac * g.edge_length_m[edges]
     edge_start = np.concatenate([[0.0], np.cumsum(lens)])
     t_cruise = region._cache.get("cruise_s")
-    if t_cruise is None:
-        t_cruise = region._cache["cruise_s"] = cruise_s(g)
-    time_s = float((frac * t_cruise[edges]).sum()) + ends_s(g, int(edges[0]), int(edges[-1]))
+    if t_cruise is None:  # a one-off query prices only its own edges' curves
+        from gis.traveltime import edge_curve_loss_s
+
+        t_edges = (g.edge_length_m[edges] / (TRAFFIC_FACTOR * g.edge_speed_limit_mps[edges])
+                   + edge_curve_loss_s(g, edges))
+    else:
+        t_edges = t_cruise[edges]
+    time_s = float((frac * t_edges).sum()) + ends_s(g, int(edges[0]), int(edges[-1]))
     if path is not None and path.shape[0] > 1:
         arc_key = _index(region)[4]
         arcs = np.searchsorted(arc_key, path[:-1] * g.n_states + path[1:])

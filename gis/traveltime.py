@@ -33,9 +33,19 @@ Model
 * The start from rest and the stop at the destination (``Δt_acc(0→v)``, ``Δt_dec(v→0)``)
   are added to the ETA, not to the search (every route has them).
 
-Left out: curvature along an edge (the predictor slows in curves), edges too short to reach
-cruise speed between two slow-downs, traffic. The tolerance of the ETA test says what these
-cost on the bundled regions.
+* **Curves** inside an edge (:func:`edge_curve_loss_s`): at each interior vertex of the edge's
+  polyline with heading change ``θ`` and mean adjacent segment length ``ℓ``, the radius is
+  ``R = max(ℓ, CURVE_BASE_M) / θ`` (the predictor measures curvature on the route resampled
+  every 10 m) and the curve speed ``v_c = max(sqrt(a_lat R), v_min)``. A vertex slower than
+  cruise costs the braking and acceleration losses above, but no more than driving its share
+  of the polyline (``ℓ``) at ``v_c`` instead of ``v``: a long bend of many vertices then costs
+  its length at curve speed, an isolated bend the full slow-down. At a node the heading change
+  of the turn gives a bend speed the same way (``ℓ = CURVE_BASE_M``), and ``v_x`` is the
+  lower of it and ``v_turn``.
+
+Left out: edges too short to reach cruise speed between two slow-downs (the losses of
+neighbouring stops are added, not merged), grade, traffic. The tolerance of the ETA test
+says what these cost on the bundled regions.
 """
 
 from __future__ import annotations
@@ -62,8 +72,11 @@ CROSSING_DWELL_S = 8.0
 TURN_TANGENT_M = 12.0
 TURN_SPEED_MIN_MPS = 2.0
 
+#: Sample spacing [m] on which the road profile measures curvature (gis.profile default).
+CURVE_BASE_M = 10.0
+
 #: Changes when the model or its parameters change (part of the landmark cache key).
-MODEL_VERSION = "tt1"
+MODEL_VERSION = "tt2"
 
 
 def cruise_speed_mps(speed_limit_mps):
@@ -136,7 +149,11 @@ def node_delay_s(v1_mps, v2_mps, turn_angle_deg, is_turn, flags):
     v1 = np.asarray(v1_mps, dtype=float)
     v2 = np.asarray(v2_mps, dtype=float)
     vt = np.where(is_turn, turn_speed_mps(turn_angle_deg), np.inf)
-    vx = np.minimum(np.minimum(v1, v2), vt)
+    theta = np.radians(np.minimum(np.abs(np.asarray(turn_angle_deg, dtype=float)), 180.0))
+    with np.errstate(divide="ignore"):
+        v_bend = np.maximum(np.sqrt(LATERAL_ACCEL_MPS2 * CURVE_BASE_M / theta),
+                            TURN_SPEED_MIN_MPS)
+    vx = np.minimum(np.minimum(v1, v2), np.minimum(vt, v_bend))
     passing = _pass_s(v1, v2, vx)
     stop = decel_loss_s(v1, 0.0) + accel_loss_s(0.0, v2)
     delay = passing
@@ -152,9 +169,49 @@ def node_delay_s(v1_mps, v2_mps, turn_angle_deg, is_turn, flags):
     return np.where(flags & NODE_GIVE_WAY, np.maximum(delay, d), delay)
 
 
-def edge_time_s(graph) -> np.ndarray:
-    """Cruise time [s] of each edge: ``length_m / cruise_speed_mps``."""
-    return graph.edge_length_m / cruise_speed_mps(graph.edge_speed_limit_mps)
+def _curve_point_loss_s(v_mps, theta_rad, share_m):
+    """Loss [s] of one bend point: full slow-down, capped by its share driven at curve speed."""
+    with np.errstate(divide="ignore"):
+        r_m = np.maximum(share_m, CURVE_BASE_M) / theta_rad
+    vc = np.maximum(np.sqrt(LATERAL_ACCEL_MPS2 * r_m), TURN_SPEED_MIN_MPS)
+    slow = vc < v_mps
+    vc = np.minimum(vc, v_mps)
+    full = decel_loss_s(v_mps, vc) + accel_loss_s(vc, v_mps)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        cap = share_m * (1.0 / vc - 1.0 / v_mps)
+    return np.where(slow & (theta_rad > 0), np.minimum(full, cap), 0.0)
+
+
+def edge_curve_loss_s(graph, edges=None) -> np.ndarray:
+    """Time lost [s] to curves inside each edge of ``edges`` (all if None), module Notes."""
+    from gis.geodesy import LocalProjection
+
+    edges = np.arange(graph.n_edges) if edges is None else np.asarray(edges, dtype=np.int64)
+    off = graph.geom_offsets
+    n_inner = np.maximum(off[edges + 1] - off[edges] - 2, 0)
+    if n_inner.sum() == 0:
+        return np.zeros(edges.shape[0])
+    owner = np.repeat(np.arange(edges.shape[0]), n_inner)
+    j = np.repeat(off[edges] + 1 - np.cumsum(n_inner) + n_inner, n_inner) + np.arange(n_inner.sum())
+    lon, lat = graph.geom_lon_deg, graph.geom_lat_deg
+    proj = LocalProjection(float(lon[j].mean()), float(lat[j].mean()))
+    x, y = proj.forward(lon[np.concatenate([j - 1, j, j + 1])], lat[np.concatenate([j - 1, j, j + 1])])
+    k = j.shape[0]
+    xa, xb, xc = x[:k], x[k:2 * k], x[2 * k:]
+    ya, yb, yc = y[:k], y[k:2 * k], y[2 * k:]
+    h1 = np.arctan2(yb - ya, xb - xa)
+    h2 = np.arctan2(yc - yb, xc - xb)
+    theta = np.abs((h2 - h1 + np.pi) % (2 * np.pi) - np.pi)
+    share = 0.5 * (np.hypot(xb - xa, yb - ya) + np.hypot(xc - xb, yc - yb))
+    v = cruise_speed_mps(graph.edge_speed_limit_mps[edges])[owner]
+    loss = _curve_point_loss_s(v, theta, share)
+    return np.bincount(owner, weights=loss, minlength=edges.shape[0])
+
+
+def edge_time_s(graph, with_curves: bool = False) -> np.ndarray:
+    """Cruise time [s] of each edge, ``length_m / cruise_speed_mps`` (+ curve losses)."""
+    t = graph.edge_length_m / cruise_speed_mps(graph.edge_speed_limit_mps)
+    return t + edge_curve_loss_s(graph) if with_curves else t
 
 
 def arc_delay_s(graph, arcs=None) -> np.ndarray:

@@ -218,7 +218,7 @@ def _predict_samples(distance_m: Any, speed_limit_mps: Any, *,
     angle_in = stop_angle = None
     if turn_angle_deg is not None:
         ang = as_1d(turn_angle_deg, "turn_angle_deg")
-        if stop_s.size and ang.size == stop_s.size:
+        if ang.size == stop_s.size:  # one per stop (also none for no stops)
             stop_angle = np.abs(ang)  # one per stop, as gis.profile.RoadProfile gives it
         elif ang.size == n:
             angle_in = ang
