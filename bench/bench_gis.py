@@ -1,17 +1,27 @@
-"""Benchmark of gis: route queries, graph-from-cache load, DEM sampling.
+"""Benchmark of gis: route queries with turn restrictions, cold command-line calls, graph load,
+DEM sampling.
 
-Run:  python bench/bench_gis.py [--pairs 1000] [--no-write]
+Run:  python bench/bench_gis.py [--pairs 500] [--no-write]
 
-* Route query on the full Columbus extract over N random origin/destination node pairs:
-  p50/p90 of ``gis.routing.route`` (snap + numba Dijkstra + polyline) and of the bare search
-  (``gis.routing.shortest_path``), against ``networkx.dijkstra_path`` on the same graph
-  (``RoadGraph.to_networkx()``) and the same pairs, with the ratio of the p50s.
-* Graph from the disk cache (sha256 of the source + ``np.load``), median of 10.
-* DEM sampling along a 50 km polyline at 10 m (5,001 points) on the Portland NED DEM:
-  ``Dem.sample`` alone and the whole ``elevation_along`` (resample, sample, smooth, grade).
+* Route queries on full Columbus and full Portland over N random origin/destination node
+  pairs, all in the same run and on the same pairs:
 
-Prints a table and replaces its own section of ``docs/benchmarks.md`` (between
-``<!-- bench_gis start -->`` and ``<!-- bench_gis end -->``), keeping the others.
+  - ``gis.routing.route`` (snapping + A* with landmarks over the turn-expanded graph,
+    compiled, + polyline and itinerary), p50/p90;
+  - the same search in plain Python (what a one-off command-line query runs);
+  - the plain node-based Dijkstra without turn rules (``gis.routing.shortest_path``), the
+    baseline of issue #13;
+  - networkx: ``bidirectional_dijkstra`` on a DiGraph of the same road graph (the fastest
+    networkx call for one pair; it ignores turns, so it answers an easier question) and
+    on the turn-expanded graph (the same question: states and allowed turns as nodes and
+    arcs), with the number of length mismatches against ``route``.
+
+* Cold command-line calls in fresh processes (``route`` and ``elevation``, median of 5, with
+  ``.pyc`` writing allowed as in a normal install) against ``python -c "import numpy"`` in the
+  same run: what the command costs beyond Python and NumPy starting.
+* Graph from the disk cache; DEM sampling along a 50 km polyline on the Portland NED DEM.
+
+Prints a table and replaces its own section of ``docs/benchmarks.md``.
 """
 
 from __future__ import annotations
@@ -19,6 +29,7 @@ from __future__ import annotations
 import argparse
 import datetime as dt
 import os
+import subprocess
 import sys
 import tempfile
 import time
@@ -34,32 +45,127 @@ START, END = markers("bench_gis")
 
 
 def pct(a, q):
-    return float(np.percentile(np.asarray(a), q))
+    return float(np.percentile(np.asarray(a), q)) * 1e3
+
+
+def _nx_graphs(g):
+    import networkx as nx
+
+    node_g = nx.DiGraph()
+    for u, v, w in zip(g.edge_u.tolist(), g.edge_v.tolist(), g.edge_length_m.tolist(), strict=True):
+        if not node_g.has_edge(u, v) or node_g[u][v]["w"] > w:
+            node_g.add_edge(u, v, w=w)
+    lg = nx.DiGraph()
+    src = np.repeat(np.arange(g.n_states), np.diff(g.turn_indptr))
+    w = g.edge_length_m[g.state_edge[g.turn_to]]
+    lg.add_weighted_edges_from(zip(src.tolist(), g.turn_to.tolist(), w.tolist(), strict=True),
+                               weight="w")
+    return node_g, lg
+
+
+def bench_region(name: str, n_pairs: int, rows: list) -> None:
+    import networkx as nx
+
+    from gis.regions import load_region
+    from gis.routing import _metric, _searcher, prepare, route, shortest_path
+
+    region = load_region(name)
+    g = region.graph
+    prepare(region)
+    node_g, lg = _nx_graphs(g)
+    _, metric = _metric(region, "distance", None)
+    searcher = _searcher(region)
+    rng = np.random.default_rng(2026)
+    pairs = [(a, b) for a, b in rng.integers(0, g.n_nodes, size=(n_pairs, 2)).tolist() if a != b]
+    t_route, t_py, t_plain, t_nx, t_nxl, mismatch = [], [], [], [], [], 0
+    for a, b in pairs:
+        pa = (g.node_lat_deg[a], g.node_lon_deg[a])
+        pb = (g.node_lat_deg[b], g.node_lon_deg[b])
+        t = time.perf_counter()
+        r = route(region, pa, pb, snap_prevention=())
+        t_route.append(time.perf_counter() - t)
+        src = np.arange(g.indptr[a], g.indptr[a + 1])
+        tgt = np.flatnonzero(searcher.state_node == b)
+        t = time.perf_counter()
+        searcher.run(metric, src, metric.edge_cost[src], tgt, np.zeros(tgt.shape[0]), [b],
+                     compiled=False)
+        t_py.append(time.perf_counter() - t)
+        t = time.perf_counter()
+        shortest_path(g, a, b, g.edge_length_m)
+        t_plain.append(time.perf_counter() - t)
+        t = time.perf_counter()
+        nx.bidirectional_dijkstra(node_g, a, b, weight="w")
+        t_nx.append(time.perf_counter() - t)
+        # turn-expanded: a super source and sink around the states at a and b
+        lg.add_weighted_edges_from([("s", int(e), float(g.edge_length_m[e])) for e in src], weight="w")
+        lg.add_weighted_edges_from([(int(s), "t", 0.0) for s in tgt], weight="w")
+        t = time.perf_counter()
+        d, _ = nx.bidirectional_dijkstra(lg, "s", "t", weight="w")
+        t_nxl.append(time.perf_counter() - t)
+        lg.remove_nodes_from(["s", "t"])
+        if r.origin_snap_m < 1e-6 and r.destination_snap_m < 1e-6:
+            mismatch += abs(d - r.length_m) > 1e-6 * max(d, 1.0)
+    p50 = pct(t_route, 50)
+    label = f"{name} ({g.n_nodes} nodes, {g.n_edges} edges, {g.n_states} states, {g.n_turns} turns, " \
+            f"{int(g.restriction_counts[1])} restrictions)"
+    rows.append((f"**{label}**", "", ""))
+    rows.append((f"route() p50 / p90, {len(pairs)} pairs (snap + turn-aware ALT + polyline)",
+                 f"{p50:.2f} / {pct(t_route, 90):.2f} ms", "p50 <= 1 ms"))
+    rows.append(("  plain Dijkstra, node graph, no turn rules (baseline) p50",
+                 f"{pct(t_plain, 50):.2f} ms ({pct(t_plain, 50) / p50:.1f}x route)", ""))
+    rows.append(("  same ALT search in plain Python (cold CLI path) p50", f"{pct(t_py, 50):.2f} ms", ""))
+    rows.append(("  networkx bidirectional_dijkstra, node graph (no turns) p50",
+                 f"{pct(t_nx, 50):.2f} ms ({pct(t_nx, 50) / p50:.1f}x route)", ""))
+    rows.append(("  networkx bidirectional_dijkstra, turn-expanded graph (same question) p50",
+                 f"{pct(t_nxl, 50):.2f} ms ({pct(t_nxl, 50) / p50:.1f}x route)", ""))
+    rows.append(("  length mismatches vs networkx turn-expanded", f"{mismatch}", "0"))
+
+
+def cold_cli(rows: list) -> None:
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+    env["PYTHONPATH"] = str(ROOT)
+    py = sys.executable
+    cmds = {
+        "python -c 'import numpy' (baseline)": [py, "-c", "import numpy"],
+        "phev-planner route (columbus, 4.9 km)": [py, "-m", "app.cli", "route", "--region",
+                                                 "columbus", "--from", "39.9981,-83.0400",
+                                                 "--to", "40.0309,-83.0291"],
+        "phev-planner elevation --points (portland)": [py, "-m", "app.cli", "elevation",
+                                                       "--region", "portland", "--points",
+                                                       "45.4986,-122.7083"],
+        "phev-planner elevation --from/--to (portland)": [
+            py, "-m", "app.cli", "elevation", "--region", "portland", "--from",
+            "45.4986,-122.7083", "--to", "45.5231,-122.6765"],
+    }
+    times = {}
+    for label, cmd in cmds.items():
+        subprocess.run(cmd, cwd=ROOT, env=env, capture_output=True, check=True)  # caches
+        ts = []
+        for _ in range(5):
+            t = time.perf_counter()
+            subprocess.run(cmd, cwd=ROOT, env=env, capture_output=True, check=True)
+            ts.append(time.perf_counter() - t)
+        times[label] = float(np.median(ts))
+    base = times["python -c 'import numpy' (baseline)"]
+    for label, t in times.items():
+        extra = "" if "baseline" in label else f" (+{t - base:.2f} s over the baseline)"
+        rows.append((f"cold {label}", f"{t:.2f} s{extra}", "" if "baseline" in label else "<= 0.5 s"))
 
 
 def main() -> int:
     ap = argparse.ArgumentParser()
-    ap.add_argument("--pairs", type=int, default=1000)
+    ap.add_argument("--pairs", type=int, default=500)
     ap.add_argument("--no-write", action="store_true")
     args = ap.parse_args()
     os.environ.setdefault("PHEV_CACHE_DIR", str(Path(tempfile.gettempdir()) / "phev-bench-cache"))
 
-    import networkx as nx
-
-    from gis._dijkstra import warm_up
     from gis.cache import load_or_build_graph
     from gis.geodesy import polyline_cumulative_m
     from gis.profile import elevation_along
     from gis.regions import REGIONS_DIR, load_region
-    from gis.routing import route, shortest_path
 
-    rows = []
-    warm_up()
-    region = load_region("columbus")
-    g = region.graph
+    rows: list[tuple[str, str, str]] = []
     src = REGIONS_DIR / "columbus" / "columbus_otp_original.osm.pbf"
-
-    # graph from cache
     load_or_build_graph(src, country="US")
     loads = []
     for _ in range(10):
@@ -68,33 +174,10 @@ def main() -> int:
         loads.append(time.perf_counter() - t)
     rows.append(("graph from cache, full Columbus", f"{np.median(loads):.3f} s", "<= 1 s"))
 
-    rng = np.random.default_rng(2026)
-    pairs = rng.integers(0, g.n_nodes, size=(args.pairs, 2))
-    route(region, (g.node_lat_deg[0], g.node_lon_deg[0]), (g.node_lat_deg[1], g.node_lon_deg[1]))
-    t_route, t_search, t_nx, mismatches = [], [], [], 0
-    nxg = g.to_networkx()
-    for a, b in pairs.tolist():
-        t = time.perf_counter()
-        route(region, (g.node_lat_deg[a], g.node_lon_deg[a]), (g.node_lat_deg[b], g.node_lon_deg[b]),
-              snap_prevention=())
-        t_route.append(time.perf_counter() - t)
-        t = time.perf_counter()
-        cost, _ = shortest_path(g, a, b, g.edge_length_m)
-        t_search.append(time.perf_counter() - t)
-        t = time.perf_counter()
-        path = nx.dijkstra_path(nxg, a, b, weight="length_m")
-        t_nx.append(time.perf_counter() - t)
-        ref = nx.path_weight(nxg, path, "length_m")
-        mismatches += abs(ref - cost) > 1e-6 * max(ref, 1.0)
-    p50_route, p50_search, p50_nx = (pct(x, 50) * 1e3 for x in (t_route, t_search, t_nx))
-    rows.append((f"route() p50 / p90, {args.pairs} pairs, {g.n_nodes} nodes / {g.n_edges} edges",
-                 f"{p50_route:.2f} / {pct(t_route, 90) * 1e3:.2f} ms", "p50 <= 5 ms"))
-    rows.append(("  bare search (numba Dijkstra) p50", f"{p50_search:.2f} ms", ""))
-    rows.append(("  networkx.dijkstra_path p50 (same pairs)", f"{p50_nx:.2f} ms", ""))
-    rows.append(("  ratio networkx / route() p50", f"{p50_nx / p50_route:.1f}x", ""))
-    rows.append(("  cost mismatches vs networkx", f"{mismatches}", "0"))
+    for name in ("columbus", "portland"):
+        bench_region(name, args.pairs, rows)
+    cold_cli(rows)
 
-    # DEM sampling of a 50 km route (zigzag through the Portland DEM)
     portland = load_region("portland")
     lon = np.tile([-122.705, -122.635], 40)
     lat = np.repeat(np.linspace(45.495, 45.545, 40), 2)
@@ -103,7 +186,7 @@ def main() -> int:
     f = (50_000.0 - cum[stop - 1]) / (cum[stop] - cum[stop - 1])
     lon = np.append(lon[:stop], lon[stop - 1] + f * (lon[stop] - lon[stop - 1]))
     lat = np.append(lat[:stop], lat[stop - 1] + f * (lat[stop] - lat[stop - 1]))
-    ep = elevation_along(portland, lon, lat)  # warm (reads the raster once)
+    ep = elevation_along(portland, lon, lat)
     n = ep.distance_m.shape[0]
     t_sample, t_profile = [], []
     for _ in range(20):
@@ -125,12 +208,17 @@ def main() -> int:
     print(table)
     if args.no_write:
         return 0
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     section = "\n".join([
         START, "## gis (`bench/bench_gis.py`)", "",
-        f"Run {dt.date.today().isoformat()} on {machine()}.", "",
-        "Search: uniform-cost (Dijkstra) with a binary heap compiled by numba over CSR arrays, "
-        "stopping at the destination; snapping with a scipy cKDTree. networkx runs on "
-        "`RoadGraph.to_networkx()` of the same graph.", "", table, END])
+        f"Run {dt.date.today().isoformat()} on {machine()}; load average {load:.1f} at the "
+        "end (the machine was shared: compare the ratios within the run, not absolute times).",
+        "",
+        "`route()`: snapping on a NumPy grid, A* with 16 landmarks (4 active per query) over "
+        "the turn-expanded graph (turn restrictions, U-turns only at dead ends, driveways only "
+        "at the ends), compiled by numba; pairs are random node pairs, so every endpoint lies "
+        "on a node. networkx runs on DiGraphs of the same road graph and of the same "
+        "turn-expanded graph.", "", table, END])
     write_section("bench_gis", section)
     return 0
 

@@ -12,9 +12,11 @@ tangent plane with the meridional radius of curvature :math:`M` and the prime-ve
     N = \\frac{a}{(1-e^2\\sin^2\\varphi_m)^{1/2}}, \\quad
     d = \\sqrt{(N\\cos\\varphi_m\\,\\Delta\\lambda)^2 + (M\\,\\Delta\\varphi)^2}
 
-with :math:`a = 6\\,378\\,137` m and :math:`e^2 = 0.006\\,694\\,379\\,990\\,14` (WGS84). For road
-segments (metres to a few km) the relative error against the exact geodesic is below 1e-6,
-far below the accuracy of the map data.
+with :math:`a = 6\\,378\\,137` m and :math:`e^2 = 0.006\\,694\\,379\\,990\\,14` (WGS84); the
+longitude difference is taken across the ±180° meridian when shorter. Against the exact
+geodesic (pyproj's :class:`~pyproj.Geod`, Karney's algorithm) the relative error is below
+1e-6 up to 10 km at latitudes within ±70° (8e-9 at 1 km, 6e-6 at 30 km;
+``tests/gis/test_geodesy.py``), far below the accuracy of the map data for road segments.
 
 References
 ----------
@@ -41,7 +43,8 @@ def distance_m(lon1_deg, lat1_deg, lon2_deg, lat2_deg):
     """Ellipsoidal distance [m] between point pairs (short-distance formula, see module Notes)."""
     lat_m = 0.5 * (np.asarray(lat1_deg, float) + np.asarray(lat2_deg, float))
     m_rad, n_rad = radii_of_curvature_m(lat_m)
-    dx = n_rad * np.cos(np.radians(lat_m)) * np.radians(np.asarray(lon2_deg, float) - lon1_deg)
+    dlon = (np.asarray(lon2_deg, float) - lon1_deg + 180.0) % 360.0 - 180.0  # across ±180°
+    dx = n_rad * np.cos(np.radians(lat_m)) * np.radians(dlon)
     dy = m_rad * np.radians(np.asarray(lat2_deg, float) - lat1_deg)
     return np.hypot(dx, dy)
 

@@ -47,19 +47,19 @@ def _store(path: str):
 
 
 def warm_up(strategies: bool = True) -> dict[str, float]:
-    """Load every bundled region (graph, DEM, snapping index) and vehicle, and run a tiny plan
+    """Load every bundled region (graph, DEM, snapping index, route metrics) and vehicle, and run a tiny plan
     with every registered strategy (``strategies=False``: route, profile and velocity only) so
     that numba has loaded each kernel. Returns timings [s]."""
     from app.services.planner import PlanOptions, plan
     from gis.regions import list_regions, load_region
-    from gis.routing import snapper
+    from gis.routing import prepare
     from simcore.strategies import list_strategies
     from simcore.vehicle import list_vehicles, load_vehicle
 
     t: dict[str, float] = {}
     t0 = time.perf_counter()
     for name in list_regions():
-        snapper(load_region(name))
+        prepare(load_region(name))  # snapping index, distance/time metrics, compiled search
     for vid in list_vehicles():
         load_vehicle(vid)
     t["data"] = time.perf_counter() - t0

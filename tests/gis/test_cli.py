@@ -47,7 +47,10 @@ def test_route_json_and_geojson(capsys, columbus):
 def test_elevation_points_and_route(capsys, portland):
     run(["elevation", "--region", "portland", "--points", "45.4986,-122.7083", "--json"])
     data = json.loads(capsys.readouterr().out)
-    assert data["points"][0]["elevation_m"] == pytest.approx(325.6, abs=1)
+    from gis.profile import sample_elevation  # checked against independent sources in test_dem
+
+    expected = float(sample_elevation(portland, [45.4986], [-122.7083])[0])
+    assert data["points"][0]["elevation_m"] == pytest.approx(expected, abs=1e-9)
     run(["elevation", "--region", "portland", "--from", "45.4986,-122.7083",
          "--to", "45.5231,-122.6765"])
     out = capsys.readouterr().out

@@ -64,8 +64,21 @@ def test_projected_dem(tmp_path):
 
 
 def test_portland_council_crest(portland):
+    """Council Crest summit (45.4986 N, 122.7083 W). Expected values: (1) bilinear
+    interpolation of the four surrounding NED pixels, read here with rasterio and weighted by
+    hand, to 1e-6 m; (2) the published summit elevation, 1,073 ft = 327.0 m (USGS GNIS), within
+    3.1 m: twice the 1.55 m RMSE of the 1/3-arc-second NED against ground control (Gesch et
+    al., "Validation of the National Elevation Dataset", USGS, 2014)."""
     z = sample_elevation(portland, [45.4986], [-122.7083])
-    assert z[0] == pytest.approx(325.6, abs=1.0)
+    with rasterio.open(portland.dem_path) as src:
+        col_f, row_f = ~src.transform @ (-122.7083, 45.4986)
+        c0, r0 = int(np.floor(col_f - 0.5)), int(np.floor(row_f - 0.5))
+        win = src.read(1, window=((r0, r0 + 2), (c0, c0 + 2))).astype(float)
+    fx, fy = col_f - 0.5 - c0, row_f - 0.5 - r0
+    by_hand = (win[0, 0] * (1 - fx) * (1 - fy) + win[0, 1] * fx * (1 - fy)
+               + win[1, 0] * (1 - fx) * fy + win[1, 1] * fx * fy)
+    assert z[0] == pytest.approx(by_hand, abs=1e-6)
+    assert z[0] == pytest.approx(1073 * 0.3048, abs=3.1)
 
 
 def test_portland_bilinear_equals_independent_computation(portland):

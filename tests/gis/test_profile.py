@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from gis.errors import DemCoverageError
-from gis.profile import STOP_KINDS, edge_mean_grade, elevation_along, road_profile
+from gis.profile import STOP_KINDS, edge_mean_grade, elevation_along, road_profile, sample_elevation
 from gis.routing import route
 
 
@@ -73,7 +73,9 @@ def test_elevation_along_polyline(portland):
     lat = np.array([45.4986, 45.505, 45.51])
     ep = elevation_along(portland, lon, lat, spacing_m=10.0)
     assert ep.distance_m[0] == 0 and np.allclose(np.diff(ep.distance_m)[:-1], 10)
-    assert ep.raw_elevation_m[0] == pytest.approx(325.6, abs=1.0)
+    # the first sample is the point itself: what sample_elevation gives there (whose value
+    # test_dem.py::test_portland_council_crest checks against independent sources)
+    assert ep.raw_elevation_m[0] == pytest.approx(sample_elevation(portland, [45.4986], [-122.7083])[0], abs=1e-9)
     assert ep.grade_source == "dem:portland-ned.tif" and ep.flags.max() == 0
     assert ep.ascent_m >= 0 and ep.descent_m > 50
 

@@ -12,7 +12,7 @@ import pytest
 from gis.errors import BadCostError, NoRouteError, OutsideRegionError, SnapDistanceError
 from gis.geodesy import distance_m
 from gis.graph import RoadGraph
-from gis.routing import edge_time_s, route, shortest_path
+from gis.routing import edge_time_s, route, shortest_path, snap_point
 
 NODE = {1: (40.0, -83.0), 2: (40.0, -82.999), 3: (40.0, -82.9975), 4: (40.0012, -83.0),
         5: (40.0012, -82.999), 6: (40.0012, -82.998)}
@@ -160,9 +160,27 @@ def test_cost_equals_networkx_on_columbus(crop_region, cost):
 
 
 def test_columbus_thesis_route(columbus):
-    """Kinnear Rd -> North Broadway ramp: ~4.89 km by distance via Kenny Rd and SR 315."""
+    """Kinnear Rd -> North Broadway ramp by distance, via Kenny Rd and SR 315.
+
+    Expected values: (1) the independent turn-aware router of tests/gis/turn_reference.py
+    (networkx line graph) on the same snapped endpoints, exactly; (2) the shared data README's
+    check, "a 4.89 km shortest path", which has three significant digits and came from a
+    separate tool on the 10 km crop: within 0.5 % (25 m, about the difference between
+    snapping onto an edge and onto its nearest node)."""
+    from tests.gis import turn_reference as ref
+
     r = route(columbus, (39.9981, -83.0400), (40.0309, -83.0291), cost="distance")
-    assert r.length_m == pytest.approx(4890, rel=0.02)
+    g = columbus.graph
+    rels = ref.read_restrictions(columbus.road_path)
+    lg = ref.line_graph(g, ref.via_node_turns(g, rels))
+    ends = []
+    for p, label in (((39.9981, -83.0400), "origin"), ((40.0309, -83.0291), "destination")):
+        s = snap_point(columbus, *p)
+        ends.append([(s.edge, s.fraction)] + ([(int(g.edge_twin[s.edge]), 1 - s.fraction)]
+                                              if g.edge_twin[s.edge] >= 0 else []))
+    d_ref, _ = ref.reference_length(g, lg, ends[0], ends[1])
+    assert r.length_m == pytest.approx(d_ref, rel=1e-9)
+    assert r.length_m == pytest.approx(4890, rel=0.005)
     names = [leg["name"] for leg in r.itinerary]
     refs = [leg["ref"] for leg in r.itinerary]
     assert names[0] == "Kinnear Road"
