@@ -52,7 +52,7 @@ from gis.errors import (
     SnapDistanceError,
 )
 from gis.geodesy import polyline_cumulative_m
-from gis.graph import RoadGraph
+from gis.graph import HIGHWAY_CLASSES, RoadGraph
 from gis.snapping import Snap, Snapper
 
 __all__ = ["COSTS", "MAX_SNAP_M", "SNAP_PREVENTION", "Route", "Snap", "edge_time_s", "prepare",
@@ -561,9 +561,12 @@ def _assemble(region, pieces, path, cost_name: str, total_cost: float, o: Snap, 
     brk = np.flatnonzero((nm[1:] != nm[:-1]) | (rf[1:] != rf[:-1])) + 1
     starts = np.concatenate([[0], brk])
     run_len = np.add.reduceat(lens, starts)
-    itinerary = [{"name": str(g.strings[nm[k]]), "ref": str(g.strings[rf[k]]),
-                  "highway": g.highway_of(int(edges[k])), "length_m": float(ln)}
-                 for k, ln in zip(starts.tolist(), run_len.tolist(), strict=True)]
+    strings = g.strings
+    hw = g.edge_highway[edges[starts]].tolist()
+    itinerary = [{"name": str(strings[a]), "ref": str(strings[b]), "highway": HIGHWAY_CLASSES[h],
+                  "length_m": ln}
+                 for a, b, h, ln in zip(nm[starts].tolist(), rf[starts].tolist(), hw,
+                                        run_len.tolist(), strict=True)]
     node_ids = np.concatenate([[g.edge_u[edges[0]]], g.edge_v[edges]]).astype(np.int64)
     return Route(
         node_ids=node_ids, edge_ids=edges, lon_deg=lon, lat_deg=lat,

@@ -174,12 +174,13 @@ class Snapper:
         ref = self.seg_ref[cand]
         road = ref >= 0
         out: list = []
-        allowed = road & ~np.isin(self.seg_highway[cand], codes)
+        allowed = road if codes.shape[0] == 0 else road & ~np.isin(self.seg_highway[cand], codes)
         for mask in (allowed, road):
-            if not mask.any():
+            masked = np.where(mask, dist, np.inf)
+            b = int(np.argmin(masked))
+            if not np.isfinite(masked[b]):
                 out.append(None)
                 continue
-            b = int(np.flatnonzero(mask)[np.argmin(dist[mask])])
             s = int(cand[b])
             e = int(self.seg_ref[s])
             length = float(self.graph.edge_length_m[e])
@@ -187,8 +188,9 @@ class Snapper:
             frac = min(max(pos / length, 0.0), 1.0) if length > 0 else 0.0
             lon, lat = self.proj.inverse(fx[b], fy[b])
             out.append(Snap(e, frac, float(dist[b]), float(lon), float(lat)))
-        if (~road).any():
-            b = int(np.flatnonzero(~road)[np.argmin(dist[~road])])
+        masked = np.where(road, np.inf, dist)
+        b = int(np.argmin(masked))
+        if np.isfinite(masked[b]):
             out += [float(dist[b]), int(-1 - ref[b])]
         else:
             out += [np.inf, -1]

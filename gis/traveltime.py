@@ -50,6 +50,8 @@ says what these cost on the bundled regions.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from gis.graph import NODE_CROSSING, NODE_GIVE_WAY, NODE_SIGNAL, NODE_STOP
@@ -231,6 +233,17 @@ def arc_delay_s(graph, arcs=None) -> np.ndarray:
 
 
 def ends_s(graph, first_edge: int, last_edge: int) -> float:
-    """Start from rest on ``first_edge`` and stop at the end on ``last_edge`` [s]."""
-    v = cruise_speed_mps(graph.edge_speed_limit_mps[[first_edge, last_edge]])
-    return float(accel_loss_s(0.0, v[0]) + decel_loss_s(v[1], 0.0))
+    """Start from rest on ``first_edge`` and stop at the end on ``last_edge`` [s].
+
+    Scalar arithmetic (one call per route): ``Δt_acc(0→v)`` and ``Δt_dec(v→0) = v / (2 d)``.
+    """
+    v0 = TRAFFIC_FACTOR * float(graph.edge_speed_limit_mps[first_edge])
+    v1 = TRAFFIC_FACTOR * float(graph.edge_speed_limit_mps[last_edge])
+    a0, b, amin = ACCEL_MAX_MPS2, ACCEL_SPEED_SLOPE_1_S, ACCEL_MIN_MPS2
+    vc = (a0 - amin) / b
+    w = min(v0, vc)
+    lg = math.log1p(-b * w / a0)
+    t = -lg / b + max(v0 - vc, 0.0) / amin
+    s = -w / b - a0 / b**2 * lg + (max(v0, vc) ** 2 - vc**2) / (2 * amin) * (v0 > vc)
+    acc = t - s / v0 if v0 > 0 else 0.0
+    return acc + (v1 / (2 * DECEL_MPS2) if v1 > 0 else 0.0)
