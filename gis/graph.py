@@ -248,7 +248,7 @@ class RoadGraph:
     # -- persistence -------------------------------------------------------------------
     def save_npz(self, path: str | Path) -> None:
         """Write the arrays to ``path`` (uncompressed ``.npz``; loads without pickle)."""
-        arrays = {name: np.asarray(getattr(self, name)) for name in _ARRAY_FIELDS}
+        arrays = {name: getattr(self, name) for name in _ARRAY_FIELDS}
         meta = np.array([str(FORMAT_VERSION), self.source_sha256, self.country,
                          str(self.nodes_dropped)])
         with open(path, "wb") as fh:

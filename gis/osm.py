@@ -199,17 +199,29 @@ def _build(col: _Collector, country: str | None, source_sha256: str) -> RoadGrap
             seg_geom.append(piece[a:b + 1])
 
     # Directed edges over coordinate indices (all of them; filtered below).
-    e_u, e_v, e_way, e_geom, e_fwd, e_twin = [], [], [], [], [], []
+    e_u: list[int] = []
+    e_v: list[int] = []
+    e_way: list[int] = []
+    e_geom: list[np.ndarray] = []
+    e_fwd: list[bool] = []
+    e_twin: list[int] = []
+
+    def add(u, v, way, geom, forward, twin):
+        e_u.append(u)
+        e_v.append(v)
+        e_way.append(way)
+        e_geom.append(geom)
+        e_fwd.append(forward)
+        e_twin.append(twin)
+
     for s in range(len(seg_u)):
         d = col.ways[seg_way[s]][3]
         first = len(e_u)
         if d in (0, 1):
-            e_u.append(seg_u[s]), e_v.append(seg_v[s]), e_way.append(seg_way[s])
-            e_geom.append(seg_geom[s]), e_fwd.append(True), e_twin.append(-1)
+            add(seg_u[s], seg_v[s], seg_way[s], seg_geom[s], True, -1)
         if d in (0, -1):
-            e_u.append(seg_v[s]), e_v.append(seg_u[s]), e_way.append(seg_way[s])
-            e_geom.append(seg_geom[s][::-1]), e_fwd.append(False)
-            e_twin.append(first if d == 0 else -1)
+            add(seg_v[s], seg_u[s], seg_way[s], seg_geom[s][::-1], False,
+                first if d == 0 else -1)
             if d == 0:
                 e_twin[first] = len(e_u) - 1
     raw = _RawEdges(col, country, source_sha256, ids_sorted, lon_all, lat_all,

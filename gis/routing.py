@@ -114,7 +114,7 @@ def _metric(region, cost: str, edge_cost):
         c = g.edge_length_m
         m = Metric(cost, c, c[g.state_edge[g.turn_to]], _landmarks(region, "distance", c))
     elif cost == "time":
-        from gis.traveltime import MODEL_VERSION, arc_delay_s
+        from gis.traveltime import MODEL_VERSION
 
         c = _cruise_s(region)
         arc = c[g.state_edge[g.turn_to]] + _arc_delay(region)
@@ -344,19 +344,6 @@ class Route:
                 "origin_snap_m": self.origin_snap_m,
                 "destination_snap_m": self.destination_snap_m,
                 "attribution": self.attribution}
-
-
-def _edge_piece(graph: RoadGraph, e: int, f0: float, f1: float):
-    """Polyline of edge ``e`` from fraction ``f0`` to ``f1`` of its length."""
-    lon, lat = graph.edge_geometry(e)
-    cum = polyline_cumulative_m(lon, lat)
-    total = cum[-1]
-    if f0 <= 0.0 and f1 >= 1.0:
-        return lon, lat
-    a, b = f0 * total, f1 * total
-    inner = (cum > a) & (cum < b)
-    s = np.concatenate([[a], cum[inner], [b]])
-    return np.interp(s, cum, lon), np.interp(s, cum, lat)
 
 
 def _index(region):

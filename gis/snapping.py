@@ -133,9 +133,11 @@ class Snapper:
         iyb = min(int(np.floor((py + r) / c)) - self.iy0, self.ny - 1)
         if ixa > ixb or iya > iyb:
             return np.zeros(0, dtype=np.int64)
+        keys = self.keys
+        assert keys is not None
         rows = np.arange(ixa, ixb + 1) * self.ny
-        lo = np.searchsorted(self.keys, rows + iya)
-        hi = np.searchsorted(self.keys, rows + iyb, side="right")
+        lo = np.searchsorted(keys, rows + iya)
+        hi = np.searchsorted(keys, rows + iyb, side="right")
         n = hi - lo
         if n.sum() == 0:
             return np.zeros(0, dtype=np.int64)
@@ -149,8 +151,8 @@ class Snapper:
         codes = np.array([HIGHWAY_CLASSES.index(h) for h in prevent], dtype=np.int16)
         self.queries += 1
         if self.keys is None and self.queries <= BRUTE_FORCE_QUERIES:
-            every = np.arange(self.seg_ref.shape[0])
-            return Candidates(*self._best(every, px, py, codes), np.inf)
+            pref, anyc, frag_m, frag = self._best(np.arange(self.seg_ref.shape[0]), px, py, codes)
+            return Candidates(pref, anyc, frag_m, frag, np.inf)
         if self.keys is None:
             self._build_grid()
         r = FIRST_RADIUS_M

@@ -174,7 +174,7 @@ def test_columbus_thesis_route(columbus):
     rels = ref.read_restrictions(columbus.road_path)
     lg = ref.line_graph(g, ref.via_node_turns(g, rels))
     ends = []
-    for p, label in (((39.9981, -83.0400), "origin"), ((40.0309, -83.0291), "destination")):
+    for p in ((39.9981, -83.0400), (40.0309, -83.0291)):
         s = snap_point(columbus, *p)
         ends.append([(s.edge, s.fraction)] + ([(int(g.edge_twin[s.edge]), 1 - s.fraction)]
                                               if g.edge_twin[s.edge] >= 0 else []))
