@@ -300,6 +300,7 @@ class Route:
     start_fraction, end_fraction : float
     origin_snap_m, destination_snap_m : float  [m] snap distances.
     region_name : str
+    free_flow_time_s : float  [s] length over the posted limits, with no delay at all.
     """
 
     node_ids: np.ndarray
@@ -319,6 +320,7 @@ class Route:
     origin_snap_m: float = 0.0
     destination_snap_m: float = 0.0
     region_name: str = ""
+    free_flow_time_s: float = 0.0
 
     def to_geojson(self) -> dict:
         """An RFC 7946 Feature: a LineString in WGS84 lon/lat, with the route's properties."""
@@ -340,6 +342,7 @@ class Route:
         """JSON-ready dict (no polyline)."""
         return {"region": self.region_name, "cost": self.cost, "length_m": self.length_m,
                 "time_s": self.time_s, "total_cost": self.total_cost,
+                "free_flow_time_s": self.free_flow_time_s,
                 "n_edges": int(self.edge_ids.shape[0]), "itinerary": self.itinerary,
                 "origin_snap_m": self.origin_snap_m,
                 "destination_snap_m": self.destination_snap_m,
@@ -561,4 +564,5 @@ def _assemble(region, pieces, path, cost_name: str, total_cost: float, o: Snap, 
         attribution=region.attribution, total_cost=total_cost, edge_start_m=edge_start,
         vertex_distance_m=polyline_cumulative_m(lon, lat), start_fraction=float(pieces[0][1]),
         end_fraction=float(pieces[-1][2]), origin_snap_m=o.distance_m,
-        destination_snap_m=d.distance_m, region_name=region.name)
+        destination_snap_m=d.distance_m, region_name=region.name,
+        free_flow_time_s=float((lens / g.edge_speed_limit_mps[edges]).sum()))

@@ -126,7 +126,8 @@ def format_plan(p: dict[str, Any]) -> str:
     roads = " -> ".join(dict.fromkeys(i["name"] or i.get("ref") or "(unnamed)" for i in r["itinerary"]))
     lines = [
         f"region      {p['region']}   route cost: {r['cost']}",
-        f"route       {r['length_m'] / 1000:.2f} km one way, free-flow {r['free_flow_time_s'] / 60:.1f} min",
+        f"route       {r['length_m'] / 1000:.2f} km one way, about {r.get('eta_s', r['free_flow_time_s']) / 60:.1f} min "
+        f"(free-flow {r['free_flow_time_s'] / 60:.1f})",
         f"roads       {roads}",
         f"grade       source {e['grade_source']}, ascent {e['ascent_m']:.0f} m, descent {e['descent_m']:.0f} m",
         f"trip        {trip['distance_m'] / 1000:.2f} km ({trip['distance_mi']:.2f} mi), {trip['duration_s'] / 60:.1f} min"

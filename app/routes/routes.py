@@ -57,7 +57,8 @@ async def get_route(
     cost: Annotated[Literal["distance", "time", "co2"], Query(description="what the route minimises")] = "distance",
 ):
     """The least-cost route (uniform-cost search on the OpenStreetMap road graph): a GeoJSON
-    LineString Feature whose properties give ``length_m``, free-flow ``time_s``, the
+    LineString Feature whose properties give ``length_m``, ``time_s`` (the ETA: cruise, turns,
+    signals and stops, as the predicted drive will take them), the
     itinerary (road names and lengths) and the attribution that must travel with it."""
     a = parse_latlon(from_, "from")
     b = parse_latlon(to, "to")

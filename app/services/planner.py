@@ -247,7 +247,9 @@ def _route_json(legs, region) -> dict[str, Any]:
         "properties": {"region": region.name, "cost": legs[0].cost, "length_m": length, "time_s": time_s,
                        "itinerary": itinerary, "attribution": region.attribution},
     }
-    return {"geojson": feature, "length_m": length, "free_flow_time_s": time_s, "itinerary": itinerary,
+    free_flow = float(sum(getattr(leg, "free_flow_time_s", leg.time_s) for leg in legs))
+    return {"geojson": feature, "length_m": length, "eta_s": time_s, "free_flow_time_s": free_flow,
+            "itinerary": itinerary,
             "attribution": region.attribution, "cost": legs[0].cost}
 
 
