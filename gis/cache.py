@@ -90,10 +90,10 @@ def load_or_build_graph(osm_path: str | Path, country: str | None = None,
     use_cache : bool, default True
         ``False`` always rebuilds and writes nothing.
     """
-    from gis.osm import read_osm
-
     sha = file_sha256(osm_path)
     if not use_cache:
+        from gis.osm import read_osm
+
         return read_osm(osm_path, country=country, source_sha256=sha)
     target = graph_cache_path(sha, country)
     if target.is_file():
@@ -101,6 +101,8 @@ def load_or_build_graph(osm_path: str | Path, country: str | None = None,
             return RoadGraph.load_npz(target)
         except (ValueError, OSError, KeyError):
             pass  # stale or damaged entry: rebuild below
+    from gis.osm import read_osm  # (the reader and pyosmium only when building)
+
     graph = read_osm(osm_path, country=country, source_sha256=sha)
     try:
         target.parent.mkdir(parents=True, exist_ok=True)

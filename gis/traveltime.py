@@ -13,7 +13,7 @@ Model
 * **Cruise** on each edge at ``v = TRAFFIC_FACTOR * speed_limit``.
 * At the node between two edges (speeds ``v1`` in, ``v2`` out) the driver slows to
   ``v_x = min(v1, v2, v_turn)`` and speeds up again; ``v_turn`` applies to a **turn**
-  (heading change of at least :data:`gis.profile.TURN_ANGLE_DEG` at an intersection, the
+  (heading change of at least :data:`TURN_ANGLE_DEG` at an intersection, the
   same rule that marks turns in the road profile):
 
   .. math:: v_{turn} = \\max\\left(\\sqrt{a_{lat} T / \\tan(\\theta/2)},\\ v_{min}\\right)
@@ -76,6 +76,9 @@ TURN_SPEED_MIN_MPS = 2.0
 
 #: Sample spacing [m] on which the road profile measures curvature (gis.profile default).
 CURVE_BASE_M = 10.0
+#: Smallest heading change [deg] at an intersection that is a turn: the road profile's rule
+#: (``gis.profile.TURN_ANGLE_DEG``, equal by test; not imported, to keep one-off routes light).
+TURN_ANGLE_DEG = 45.0
 
 #: Changes when the model or its parameters change (part of the landmark cache key).
 MODEL_VERSION = "tt2"
@@ -218,8 +221,6 @@ def edge_time_s(graph, with_curves: bool = False) -> np.ndarray:
 
 def arc_delay_s(graph, arcs=None) -> np.ndarray:
     """Expected delay [s] of the turns (arcs) ``arcs`` of the turn-expanded graph (all if None)."""
-    from gis.profile import TURN_ANGLE_DEG
-
     arcs = np.arange(graph.n_turns) if arcs is None else np.asarray(arcs, dtype=np.int64)
     src = np.searchsorted(graph.turn_indptr, arcs, side="right") - 1
     e_in = graph.state_edge[src]

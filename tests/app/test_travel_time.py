@@ -35,6 +35,10 @@ def test_travel_time_parameters_are_the_typical_driver():
     assert {k: getattr(p, k) for k in same} == same
     assert p.jerk_mps3 is None  # the model has no jerk limit either
     assert {f.name for f in dataclasses.fields(p)} - set(same) == {"jerk_mps3", "turn_angle_min_deg"}
+    # turns: the road profile marks them at 45 degrees (above the predictor's 30-degree floor)
+    from gis.profile import TURN_ANGLE_DEG
+
+    assert tt.TURN_ANGLE_DEG == TURN_ANGLE_DEG >= p.turn_angle_min_deg
 
 
 def test_accel_time_distance_against_numerical_integration():
