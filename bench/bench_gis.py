@@ -137,19 +137,29 @@ def cold_cli(rows: list) -> None:
             py, "-m", "app.cli", "elevation", "--region", "portland", "--from",
             "45.4986,-122.7083", "--to", "45.5231,-122.6765"],
     }
-    times = {}
+    import resource
+
+    times, cpu = {}, {}
     for label, cmd in cmds.items():
         subprocess.run(cmd, cwd=ROOT, env=env, capture_output=True, check=True)  # caches
-        ts = []
+        ts, cs = [], []
         for _ in range(5):
+            r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
             t = time.perf_counter()
             subprocess.run(cmd, cwd=ROOT, env=env, capture_output=True, check=True)
             ts.append(time.perf_counter() - t)
+            r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+            cs.append(r1.ru_utime - r0.ru_utime + r1.ru_stime - r0.ru_stime)
         times[label] = float(np.median(ts))
+        cpu[label] = float(np.median(cs))
     base = times["python -c 'import numpy' (baseline)"]
+    base_cpu = cpu["python -c 'import numpy' (baseline)"]
     for label, t in times.items():
-        extra = "" if "baseline" in label else f" (+{t - base:.2f} s over the baseline)"
-        rows.append((f"cold {label}", f"{t:.2f} s{extra}", "" if "baseline" in label else "<= 0.5 s"))
+        extra = "" if "baseline" in label else (
+            f" (+{t - base:.2f} s over the baseline; CPU {cpu[label]:.2f} s, "
+            f"+{cpu[label] - base_cpu:.2f} s)")
+        rows.append((f"cold {label}", f"{t:.2f} s{extra}" + (f" (CPU {cpu[label]:.2f} s)" if "baseline" in label else ""),
+                     "" if "baseline" in label else "<= 0.5 s"))
 
 
 def main() -> int:
