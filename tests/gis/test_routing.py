@@ -204,3 +204,18 @@ def test_geojson_is_rfc7946_feature(columbus):
     assert f["bbox"][0] <= coords[:, 0].min() and f["bbox"][3] >= coords[:, 1].max()
     assert f["properties"]["attribution"] == "© OpenStreetMap contributors"
     assert f["properties"]["length_m"] == pytest.approx(r.length_m)
+
+
+def test_destination_behind_the_origin_on_a_one_way_edge(tiny_region):
+    """Mid Ave is one-way B->E: from 80 % of the way to 20 % of the way, the route leaves by E
+    and comes round (E-D-A-B) to enter Mid Ave again; lengths by hand from the node positions."""
+    g = tiny_region.graph
+    mid = int(np.flatnonzero(g.strings[g.edge_name] == "Mid Ave")[0])
+    lat_b, lat_e = NODE[2][0], NODE[5][0]
+    o = (lat_b + 0.8 * (lat_e - lat_b), NODE[2][1])
+    d = (lat_b + 0.2 * (lat_e - lat_b), NODE[2][1])
+    r = route(tiny_region, o, d)
+    assert r.edge_ids[0] == mid and r.edge_ids[-1] == mid
+    assert osm_path(tiny_region, r) == [2, 5, 4, 1, 2, 5]
+    expected = 0.2 * seg(2, 5) + seg(5, 4) + WEST_AVE + seg(1, 2) + 0.2 * seg(2, 5)
+    assert r.length_m == pytest.approx(expected, rel=1e-9)
