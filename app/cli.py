@@ -36,6 +36,7 @@ COMMAND_MODULES = [
     "route",
     "elevation",
     "plan",
+    "replan",
     "reproduce",
     "sweep",
     "serve",
