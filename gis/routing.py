@@ -333,7 +333,9 @@ class Route:
             "geometry": {"type": "LineString", "coordinates": coords},
             "properties": {
                 "region": self.region_name, "cost": self.cost, "length_m": self.length_m,
-                "time_s": self.time_s, "total_cost": self.total_cost,
+                "time_s": self.time_s, "free_flow_time_s": self.free_flow_time_s,
+                "total_cost": self.total_cost, "origin_snap_m": self.origin_snap_m,
+                "destination_snap_m": self.destination_snap_m,
                 "itinerary": self.itinerary, "attribution": self.attribution,
             },
         }

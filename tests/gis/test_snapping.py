@@ -99,3 +99,6 @@ def test_route_reports_snap_distances(columbus):
     o = snap_point(columbus, 39.9990, -83.0400)
     assert s["origin_snap_m"] == pytest.approx(o.distance_m) and s["origin_snap_m"] > 10
     assert s["destination_snap_m"] == pytest.approx(r.destination_snap_m)
+    f = r.to_geojson()["properties"]
+    assert f["origin_snap_m"] == pytest.approx(o.distance_m)
+    assert f["destination_snap_m"] == pytest.approx(r.destination_snap_m)
