@@ -124,3 +124,15 @@ class BadCostError(ValueError):
     A programming error of a library caller (the CLI and the API only pass valid cost names
     and arrays they built), so not a :class:`GisError`: behind the API it is a logged 500.
     """
+
+
+
+class DisconnectedRoadError(SnapDistanceError):
+    """A point lies on a road that is not connected to the region's road network."""
+
+    problem_type = "disconnected-road"
+    title = "Point on a road not connected to the network"
+
+
+#: The routing module's name for :class:`SameOriginDestinationError` (one class, two names).
+SameEndpointsError = SameOriginDestinationError

@@ -293,8 +293,9 @@ def _route_json(legs, region_name: str, attribution: str) -> dict[str, Any]:
         "properties": {"region": region_name, "cost": legs[0].cost, "length_m": length, "time_s": time_s,
                        "itinerary": itinerary, "attribution": attribution},
     }
-    return {"geojson": feature, "length_m": length, "free_flow_time_s": time_s, "itinerary": itinerary,
-            "attribution": attribution, "cost": legs[0].cost}
+    free_flow = float(sum(getattr(leg, "free_flow_time_s", leg.time_s) for leg in legs))
+    return {"geojson": feature, "length_m": length, "eta_s": time_s, "free_flow_time_s": free_flow,
+            "itinerary": itinerary, "attribution": attribution, "cost": legs[0].cost}
 
 
 def cycle_from_profile(prof: RoadProfile, opts: PlanOptions, name: str) -> DriveCycle:

@@ -12,12 +12,7 @@ import pytest
 from gis.errors import BadCostError, NoRouteError, OutsideRegionError, SnapDistanceError
 from gis.geodesy import distance_m
 from gis.graph import RoadGraph
-from gis.routing import (
-    SIGNAL_PENALTY_S,
-    edge_time_s,
-    route,
-    shortest_path,
-)
+from gis.routing import edge_time_s, route, shortest_path, snap_point
 
 NODE = {1: (40.0, -83.0), 2: (40.0, -82.999), 3: (40.0, -82.9975), 4: (40.0012, -83.0),
         5: (40.0012, -82.999), 6: (40.0012, -82.998)}
@@ -57,12 +52,13 @@ def test_tiny_time_cost_avoids_the_signal(tiny_region):
     by_distance = route(tiny_region, NODE[1], NODE[6], cost="distance")
     by_time = route(tiny_region, NODE[1], NODE[6], cost="time")
     assert osm_path(tiny_region, by_distance) == [1, 2, 5, 6]
-    assert osm_path(tiny_region, by_time) == [1, 4, 5, 6]  # skips the 10 s signal at B
+    # via the signal at B: expected wait 0.5 x 20 s alone exceeds the detour's extra cruise
+    # time (about 50 m at 25 mph, 5 s) and its extra turn
+    assert osm_path(tiny_region, by_time) == [1, 4, 5, 6]
     assert by_time.time_s < by_distance.time_s
-    # time of the distance route: free-flow + one signal
     g = tiny_region.graph
-    free = float((g.edge_length_m[by_distance.edge_ids] / g.edge_speed_limit_mps[by_distance.edge_ids]).sum())
-    assert by_distance.time_s == pytest.approx(free + SIGNAL_PENALTY_S)
+    cruise = float((g.edge_length_m[by_distance.edge_ids] / (0.95 * g.edge_speed_limit_mps[by_distance.edge_ids])).sum())
+    assert by_distance.time_s > cruise + 0.5 * 20.0  # at least the expected signal wait
     assert by_time.total_cost == pytest.approx(by_time.time_s)
 
 
@@ -118,8 +114,10 @@ def test_outside_region_error_names_point_and_region(tiny_region):
 
 
 def test_snap_distance_error(tiny_region):
-    # inside the bounds, ~60 m from the nearest road
-    with pytest.raises(SnapDistanceError, match=r"destination .* is \d+ m from .*'tiny' .*max snap distance 30 m"):
+    # inside the bounds, 41 m from East Ave (C-F): at lat 40.0006 the road is 0.0005 deg of
+    # longitude (42.6 m) east of the point and runs 42.6 m west per 133 m north, so the
+    # perpendicular distance is 42.6 * 133 / hypot(133, 42.6) = 40.6 m
+    with pytest.raises(SnapDistanceError, match=r"destination .* is 41 m from the nearest connected road, 'East Ave', of region 'tiny' \(max snap distance 30 m\)"):
         route(tiny_region, NODE[1], (40.0006, -82.99825), max_snap_m=30)
 
 
@@ -162,9 +160,27 @@ def test_cost_equals_networkx_on_columbus(crop_region, cost):
 
 
 def test_columbus_thesis_route(columbus):
-    """Kinnear Rd -> North Broadway ramp: ~4.89 km by distance via Kenny Rd and SR 315."""
+    """Kinnear Rd -> North Broadway ramp by distance, via Kenny Rd and SR 315.
+
+    Expected values: (1) the independent turn-aware router of tests/gis/turn_reference.py
+    (networkx line graph) on the same snapped endpoints, exactly; (2) the shared data README's
+    check, "a 4.89 km shortest path", which has three significant digits and came from a
+    separate tool on the 10 km crop: within 0.5 % (25 m, about the difference between
+    snapping onto an edge and onto its nearest node)."""
+    from tests.gis import turn_reference as ref
+
     r = route(columbus, (39.9981, -83.0400), (40.0309, -83.0291), cost="distance")
-    assert r.length_m == pytest.approx(4890, rel=0.02)
+    g = columbus.graph
+    rels = ref.read_restrictions(columbus.road_path)
+    lg = ref.line_graph(g, ref.via_node_turns(g, rels))
+    ends = []
+    for p in ((39.9981, -83.0400), (40.0309, -83.0291)):
+        s = snap_point(columbus, *p)
+        ends.append([(s.edge, s.fraction)] + ([(int(g.edge_twin[s.edge]), 1 - s.fraction)]
+                                              if g.edge_twin[s.edge] >= 0 else []))
+    d_ref, _ = ref.reference_length(g, lg, ends[0], ends[1])
+    assert r.length_m == pytest.approx(d_ref, rel=1e-9)
+    assert r.length_m == pytest.approx(4890, rel=0.005)
     names = [leg["name"] for leg in r.itinerary]
     refs = [leg["ref"] for leg in r.itinerary]
     assert names[0] == "Kinnear Road"
@@ -188,3 +204,18 @@ def test_geojson_is_rfc7946_feature(columbus):
     assert f["bbox"][0] <= coords[:, 0].min() and f["bbox"][3] >= coords[:, 1].max()
     assert f["properties"]["attribution"] == "© OpenStreetMap contributors"
     assert f["properties"]["length_m"] == pytest.approx(r.length_m)
+
+
+def test_destination_behind_the_origin_on_a_one_way_edge(tiny_region):
+    """Mid Ave is one-way B->E: from 80 % of the way to 20 % of the way, the route leaves by E
+    and comes round (E-D-A-B) to enter Mid Ave again; lengths by hand from the node positions."""
+    g = tiny_region.graph
+    mid = int(np.flatnonzero(g.strings[g.edge_name] == "Mid Ave")[0])
+    lat_b, lat_e = NODE[2][0], NODE[5][0]
+    o = (lat_b + 0.8 * (lat_e - lat_b), NODE[2][1])
+    d = (lat_b + 0.2 * (lat_e - lat_b), NODE[2][1])
+    r = route(tiny_region, o, d)
+    assert r.edge_ids[0] == mid and r.edge_ids[-1] == mid
+    assert osm_path(tiny_region, r) == [2, 5, 4, 1, 2, 5]
+    expected = 0.2 * seg(2, 5) + seg(5, 4) + WEST_AVE + seg(1, 2) + 0.2 * seg(2, 5)
+    assert r.length_m == pytest.approx(expected, rel=1e-9)
