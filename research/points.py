@@ -47,7 +47,6 @@ POINT_DEFAULTS: dict[str, Any] = {
     "soc_init": None,
     "soc_min": None,
     "grid_co2_g_per_kwh": None,  # grid intensity the run (and the DP's objective) uses
-    "fail": False,  # testing aid: raise inside the run (a failing grid point)
 }
 
 #: Which strategy takes which point option (others are recorded but not passed): the registry's.
@@ -196,8 +195,6 @@ def run_point(params: dict[str, Any], *, traces: bool = False, runner: PointRunn
     from simcore.variants import nominal_pack_energy_j
 
     p = point(**params)
-    if p["fail"]:
-        raise RuntimeError("this grid point was asked to fail (fail=True)")
     run = runner or PointRunner(resolve_cycle)
     t0 = time.perf_counter()
     prob = run.problem(p)

@@ -17,7 +17,9 @@ GRID = [point(cycle=c, strategy=s, kp=k) for c in ("udds", "hwfet") for s in ("a
     point(cycle="udds", strategy="ev_cs"),
     point(cycle="udds", strategy="aecms_preview", horizon_s=30.0),
 ]
-FAILING = point(cycle="hwfet", strategy="aecms", kp=4.0, fail=True)
+# A point the runner really fails on: a SOC window with soc_min above soc_init, rejected by
+# simcore's own SOC-window check inside the worker (nothing in the code knows it is a test).
+FAILING = point(cycle="hwfet", strategy="aecms", kp=4.0, soc_init=0.3, soc_min=0.5)
 
 
 @pytest.fixture(scope="module")
@@ -34,7 +36,7 @@ def test_cluster_sweep_matches_direct_runs(cluster_run):
     assert "LocalCluster" in res.where and res.n_workers == 2
     for p, row in zip(pts, res.rows, strict=True):
         assert row["cycle"] == p["cycle"] and row["kp"] == p["kp"] and row["strategy"] == p["strategy"]
-        if p["fail"]:
+        if p is FAILING:
             continue
         direct = run_point(p)
         for key in COMPARED:
@@ -46,7 +48,7 @@ def test_failing_point_is_reported_and_the_rest_complete(cluster_run, capsys):
     pts, res = cluster_run
     assert len(res.failures) == 1
     bad = res.failures[0]
-    assert bad["status"] == "error" and "fail" in bad["error"]
+    assert bad["status"] == "error" and "soc_min=0.5, soc_init=0.3" in bad["error"]
     assert bad["cycle"] == "hwfet" and bad["kp"] == 4.0  # reported with its parameters
     assert sum(r["status"] == "ok" for r in res.rows) == len(pts) - 1
     from app.services.batch import report_failures

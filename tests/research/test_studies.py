@@ -57,9 +57,9 @@ def test_route_cycles_need_a_resolver():
         run_point(point(cycle="route:315_north"))
 
 
-def test_failing_point_raises():
-    with pytest.raises(RuntimeError, match="fail"):
-        run_point(point(fail=True))
+def test_a_point_with_an_impossible_soc_window_raises():
+    with pytest.raises(ValueError, match="soc_min < soc_init"):
+        run_point(point(soc_init=0.3, soc_min=0.5))
 
 
 def test_every_study_lists_points_and_analyses_empty_rows():

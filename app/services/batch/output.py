@@ -45,7 +45,7 @@ def summarise(rows: list[dict[str, Any]]) -> tuple[list[str], list[dict[str, Any
     """
     import numpy as np
 
-    keys = [k for k in varied_keys(rows) if k not in ("seed", "study", "fail")]
+    keys = [k for k in varied_keys(rows) if k not in ("seed", "study")]
     groups: dict[tuple, list[dict[str, Any]]] = {}
     for r in rows:
         groups.setdefault(tuple(repr(r.get(k)) for k in keys), []).append(r)
