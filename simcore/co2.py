@@ -16,6 +16,7 @@ negative grid term (a credit).
 
 from __future__ import annotations
 
+import math
 from dataclasses import asdict, dataclass
 
 import numpy as np
@@ -68,6 +69,12 @@ def trip_co2(
     fuel_co2 = fuel_g * vehicle.fuel_co2_g_per_g
     grid_co2 = e_grid_kwh * grid_co2_g_per_kwh
     total = fuel_co2 + grid_co2
+
+    def per(length_m: float) -> float:
+        # per unit distance; NaN for a trip that does not move (or moves a denormal distance)
+        x = total * length_m / distance_m if distance_m > 0 else math.nan
+        return x if math.isfinite(x) else math.nan
+
     return Co2Totals(
         fuel_g=fuel_g,
         fuel_gal=fuel_g / (vehicle.fuel_density_g_per_l * L_PER_GAL),
@@ -75,6 +82,6 @@ def trip_co2(
         fuel_co2_g=fuel_co2,
         grid_co2_g=grid_co2,
         co2_g=total,
-        co2_g_per_mi=total / (distance_m / M_PER_MI) if distance_m > 0 else float("nan"),
-        co2_g_per_km=total / (distance_m / M_PER_KM) if distance_m > 0 else float("nan"),
+        co2_g_per_mi=per(M_PER_MI),
+        co2_g_per_km=per(M_PER_KM),
     )

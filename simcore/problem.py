@@ -23,7 +23,7 @@ from numba import njit
 
 from simcore.co2 import Co2Totals, trip_co2
 from simcore.components import layout as L
-from simcore.components.battery import battery_current_a, ocv_v, soc_after
+from simcore.components.battery import battery_current_a, charge_power_limit_w, ocv_v, soc_after
 from simcore.cycles import DriveCycle
 from simcore.powertrain import (
     FLOW_FIELDS,
@@ -56,18 +56,14 @@ def step_soc(pt, kind: int, battery_w: float, soc: float, dt: float, soc_max: fl
     """SOC after one step with the candidate's battery power.
 
     Regeneration (braking and standstill steps) is cut back so that the SOC stops at
-    ``soc_max`` and the charge current stays within its limit; the friction brakes take the
-    rest. Traction candidates are used as they are (strategies exclude those that would leave
+    ``soc_max`` and the charge stays within the battery's current and power limits
+    (:func:`~simcore.components.battery.charge_power_limit_w`, the limits traction candidates
+    obey too); the friction brakes take the rest. Traction candidates are used as they are (strategies exclude those that would leave
     the window).
     """
     p = battery_w
     if kind != 2 and p < 0.0:
-        p_lim = _soc_limited_power_w(pt, soc, soc_max, dt)
-        voc = ocv_v(pt, soc)
-        i_lim = -pt[L.BATT_MAX_CHARGE_A]
-        p_i = voc * i_lim - i_lim * i_lim * pt[L.R_CHARGE_OHM]
-        if p_i > p_lim:
-            p_lim = p_i
+        p_lim = max(_soc_limited_power_w(pt, soc, soc_max, dt), charge_power_limit_w(pt, soc))
         if p < p_lim:
             p = p_lim
     s, _ = soc_after(pt, soc, p, dt)
@@ -99,12 +95,8 @@ def _replay(pt, speed, p_wheel, kind, rear_w, dt, soc0, soc_max):
                 full, _ = soc_after(pt, s, p_b, dt[k])
                 if full > target + 1e-15:
                     # find the regeneration scale whose battery power lands on the limit
-                    p_lim = _soc_limited_power_w(pt, s, soc_max, dt[k])
-                    voc = ocv_v(pt, s)
-                    i_lim = -pt[L.BATT_MAX_CHARGE_A]
-                    p_i = voc * i_lim - i_lim * i_lim * pt[L.R_CHARGE_OHM]
-                    if p_i > p_lim:
-                        p_lim = p_i
+                    p_lim = max(_soc_limited_power_w(pt, s, soc_max, dt[k]),
+                                charge_power_limit_w(pt, s))
                     lo = 0.0
                     hi = 1.0
                     for _ in range(60):

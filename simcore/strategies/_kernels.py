@@ -20,6 +20,9 @@ from simcore.components import layout as L
 from simcore.components.battery import ocv_v
 from simcore.problem import TripProblem, step_soc
 
+# Numba (cache=True) does not notice a change to a kernel imported from another file: after
+# changing step_soc (simcore/problem.py), change this file too, or clear __pycache__/*.nb*.
+
 
 @njit(cache=True)
 def power_window_w(pt, soc: float, dt: float, soc_min: float, soc_max: float) -> tuple[float, float]:

@@ -10,7 +10,7 @@ controls already excluded by the table); dynamics of the Rint battery (eq. 3.5-3
 .. math:: x_{k+1} = x_k - \\frac{I(V_{oc}(x_k), P_{k,j})\\,\\Delta t_k}{Q}
 
 (on braking/standstill steps regeneration is cut back at ``soc_max`` and at the charge
-current limit, exactly as :func:`simcore.simulate.step_soc`). Cost: total CO2,
+current and power limits, exactly as :func:`simcore.problem.step_soc`). Cost: total CO2,
 
 .. math:: J = \\sum_k c_{fuel}\\,\\dot m_f(k, j_k)\\,\\Delta t_k
           + c_{grid}\\,E_{grid}(x_N), \\qquad x_N \\ge SOC_{min},
@@ -66,7 +66,7 @@ from numba import njit, prange
 from pydantic import Field
 
 from simcore.components import layout as L
-from simcore.components.battery import battery_current_a, ocv_v
+from simcore.components.battery import battery_current_a, charge_power_limit_w, ocv_v
 from simcore.problem import TripProblem, replay
 from simcore.strategies._kernels import BIG, apply_policy, terminal_cost_g
 from simcore.strategies._options import control_step_field
@@ -88,8 +88,7 @@ def _shifts(pt, batt, count, kind, dt, k, soc_min, h, band_edges, m_out, w_out):
         for j in range(count[k]):
             p = batt[k, j]
             if kind[k] != 2 and p < 0.0:
-                i_lim = -pt[L.BATT_MAX_CHARGE_A]
-                p_i = voc * i_lim - i_lim * i_lim * r_c
+                p_i = charge_power_limit_w(pt, x)  # regeneration within the charge limits
                 if p < p_i:
                     p = p_i
             cur = battery_current_a(voc, r_d, r_c, p)

@@ -54,6 +54,9 @@ from simcore.strategies._options import (
 )
 from simcore.strategies.base import OptionsHolder, StrategyOptions, register
 
+# Numba (cache=True) does not notice a change to a kernel imported from another file: after
+# changing step_soc (simcore/problem.py), change this file too, or clear __pycache__/*.nb*.
+
 
 @njit(cache=True)
 def penalty_weight(soc: float, soc_c: float, half_window: float, exponent: float) -> float:

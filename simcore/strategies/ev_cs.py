@@ -47,6 +47,9 @@ from simcore.strategies._kernels import (
 from simcore.strategies._options import control_step_field
 from simcore.strategies.base import OptionsHolder, StrategyOptions, register
 
+# Numba (cache=True) does not notice a change to a kernel imported from another file: after
+# changing step_soc (simcore/problem.py), change this file too, or clear __pycache__/*.nb*.
+
 
 @njit(cache=True)
 def _ev_cs(pt, v_mps, p_demand_w, dt, soc0, soc_min, soc_max, soc_cs, s0, k_cs, lhv, voc_nom,
