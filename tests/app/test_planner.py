@@ -46,7 +46,13 @@ def test_columbus_plan_has_no_invented_grade(columbus_plan):
     assert e["grade_source"] == "none"
     assert set(e["grade"]) == {0.0}
     assert "© OpenStreetMap contributors" in columbus_plan["route"]["attribution"]
-    assert columbus_plan["route"]["length_m"] == pytest.approx(4896, rel=0.02)
+    # the plan's route is gis's least-distance route between the same points (gis tests it
+    # against networkx); the plan must not lose or add a piece of it
+    from gis.regions import load_region
+    from gis.routing import route
+
+    expected = route(load_region("columbus"), KINNEAR_RD, NORTH_BROADWAY, "distance").length_m
+    assert columbus_plan["route"]["length_m"] == pytest.approx(expected, rel=1e-12)
 
 
 def test_portland_plan_uses_the_dem(portland_plan):

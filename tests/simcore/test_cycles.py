@@ -32,15 +32,18 @@ TRACES = [
     "cmap_4116721_2_trip2_20070409_1554",
     "tsdc_tripno_42648",
 ]
-# Recorded trapezoidal distances and durations (../shared/data/traces/traces_manifest.json;
-# the CMAP distances equal trips.csv's distance_total in miles).
+# Recorded distances and durations (../shared/data/traces/traces_manifest.json, docs/DATA.md):
+# the CMAP distances are trips.csv's distance_total in miles, given to 1e-10 mi, checked to
+# rel 1e-6; the TSDC trip's is the manifest's 3.415 km, rounded to the metre (abs 0.5 m) --
+# test_traces_keep_the_trapezoid_of_the_recorded_samples checks it exactly from the file.
 TRACE_DISTANCE_M = {
     TRACES[0]: 11.1023333748 * 1609.344,
     TRACES[1]: 2.50656084383 * 1609.344,
     TRACES[2]: 32.8867095282 * 1609.344,
     TRACES[3]: 32.6714470863 * 1609.344,
-    TRACES[4]: 3414.785806858091,
+    TRACES[4]: 3415.0,
 }
+TRACE_DISTANCE_TOL = {TRACES[4]: {"abs": 0.5}}
 TRACE_DURATION_S = {TRACES[0]: 1808, TRACES[1]: 753, TRACES[2]: 3048, TRACES[3]: 2973,
                     TRACES[4]: 300}
 
@@ -99,7 +102,13 @@ def test_list_cycles_fields():
     udds = next(c for c in items if c["name"] == "udds")
     assert set(udds) >= {"name", "duration_s", "distance_m", "max_speed_mps", "description",
                          "source"}
-    assert udds["duration_s"] == 1369 and udds["distance_m"] == pytest.approx(11990.2, abs=0.1)
+    # EPA: 1369 s and 7.45 mi (given to 0.01 mi, so +-8 m); the trapezoid of the bundled file's
+    # own samples (read here with numpy) exactly
+    raw = np.loadtxt(io.StringIO((resources.files("simcore") / "data" / "cycles" / "udds.csv")
+                                 .read_text("utf-8")), delimiter=",", skiprows=1)
+    assert udds["duration_s"] == 1369
+    assert udds["distance_m"] == pytest.approx(7.45 * 1609.344, abs=0.005 * 1609.344)
+    assert udds["distance_m"] == pytest.approx(np.trapezoid(raw[:, 1], raw[:, 0]), rel=1e-12)
     assert next(c for c in items if c["name"] == "trace:tsdc_tripno_42648")["has_grade"]
     json.dumps(items)  # plain Python types
 
@@ -356,7 +365,21 @@ def test_traces_load_at_1hz_with_recorded_distance(stem):
     assert c.name == "trace:" + stem
     assert np.all(c.dt_s == 1.0)
     assert c.duration_s == TRACE_DURATION_S[stem]
-    assert c.total_distance_m == pytest.approx(TRACE_DISTANCE_M[stem], rel=1e-6)
+    assert c.total_distance_m == pytest.approx(TRACE_DISTANCE_M[stem],
+                                               **TRACE_DISTANCE_TOL.get(stem, {"rel": 1e-6}))
+
+
+@pytest.mark.parametrize("stem", TRACES)
+def test_traces_keep_the_trapezoid_of_the_recorded_samples(stem):
+    """Resampling at whole seconds keeps the recorded piecewise-linear speed, so the distance
+    is the trapezoid of the file's own samples (read here with the csv module and numpy)."""
+    import csv
+
+    text = (resources.files("simcore") / "data" / "traces" / f"{stem}.csv").read_text("utf-8")
+    rows = list(csv.DictReader(line for line in text.splitlines() if not line.startswith("#")))
+    t = np.array([float(r["time_s"]) for r in rows])
+    v = np.array([float(r["speed_mps"]) for r in rows])
+    assert load_trace(stem).total_distance_m == pytest.approx(np.trapezoid(v, t), rel=1e-12)
 
 
 def test_trace_gaps_are_filled_at_rest():

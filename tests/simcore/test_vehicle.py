@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from simcore.units import GRAVITY_MPS2, J_PER_KWH
+from simcore.units import J_PER_KWH
 from simcore.vehicle import (
     UnknownVehicleError,
     VehicleFileError,
@@ -149,4 +149,3 @@ def test_road_load_deceleration(veh):
 def test_no_rolling_resistance_at_standstill(veh):
     f = road_load_force_n(veh, np.array([0.0]), np.array([0.0]), np.array([0.0]))[0]
     assert f == 0.0
-    assert GRAVITY_MPS2 == 9.80665
