@@ -103,6 +103,8 @@ class ChargeDepletionFactor:
                 "within_all_electric_range": self.within_all_electric_range, "runs": self.runs}
 
 
+# Numba (cache=True) does not notice a change to a kernel imported from another file: after
+# changing step_soc (simcore/problem.py), change this file too, or clear __pycache__/*.nb*.
 @njit(cache=True)
 def _ecms_final_soc(pt, fuel, chem, batt, count, kind, dt, k0, soc0, soc_min, soc_max, lam):
     """Final SOC of constant-factor ECMS (no penalty) from step ``k0`` at ``soc0``: the choice
