@@ -114,7 +114,8 @@ def check_invariants(problem: TripProblem, name: str) -> None:
     voc_v = np.interp(r.soc[:-1], VEHICLE.ocv_soc, VEHICLE.ocv_v)
     r_ohm = np.where(p_w > 0, VEHICLE.r_discharge_ohm, VEHICLE.r_charge_ohm)
     np.testing.assert_allclose(voc_v * i_a - i_a**2 * r_ohm, p_w, rtol=1e-9, atol=1e-6, err_msg=name)
-    assert (np.sign(i_a) == np.sign(p_w)).all(), name
+    assert (i_a * p_w >= 0).all(), name  # discharging current for discharging power (zero: a
+    # regeneration cut exactly at soc_max leaves ~1e-12 W of rounding and no current)
     np.testing.assert_allclose(s["battery_loss_w"], i_a**2 * r_ohm, rtol=1e-9, atol=1e-9, err_msg=name)
     np.testing.assert_allclose(np.diff(r.soc), -i_a * dt_s / VEHICLE.capacity_c, rtol=0, atol=1e-12,
                                err_msg=name)
@@ -137,6 +138,7 @@ def flat(speed_mps: list[float]) -> DriveCycle:
 @example(flat([21.0, 24.0, 27.0]), (0.505, 0.5))  # demand beyond the powertrain, 0.005 of SOC left
 @example(flat([0.0, 0.0] + [1.0] * 100), (0.255, 0.25))  # creeping at 1 m/s down to soc_min
 @example(flat([5e-324] * 3), (0.75, 0.5))  # a denormal speed: CO2 per mile was a ZeroDivisionError
+@example(flat([24.5, 24.5, 23.5, 20.9, 17.9, 15.4] + [12.4] * 20), (0.95, 0.5))  # regen cut at soc_max
 @settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(cycle=profiles(), window=soc_windows())
 def test_every_strategy_keeps_soc_power_and_charge_consistent(cycle, window):
