@@ -69,6 +69,7 @@ class PlanOptions:
     driver: str
     compare_routes: bool
     full_velocity: bool
+    allow_gaps: bool
     eco_time_slack: float | None  # None: no eco velocity; else plan it within this time slack
     strategy_options: dict[str, Any]
 
@@ -78,7 +79,8 @@ class PlanOptions:
                  soc_min: float | None = None, vehicle: str = "challenge_x_phev",
                  grid_co2_g_per_kwh: float | None = None, round_trips: int | None = None, use_grade: bool = True,
                  driver: str = "typical", compare_routes: bool = False, full_velocity: bool = False,
-                 eco_time_slack: float | None = None, strategy_options: dict[str, Any] | None = None, **flat_strategy_options: Any):
+                 allow_gaps: bool = False, eco_time_slack: float | None = None,
+                 strategy_options: dict[str, Any] | None = None, **flat_strategy_options: Any):
         from simcore.strategies import option_fields
 
         self.region = region
@@ -96,6 +98,7 @@ class PlanOptions:
         self.driver = driver
         self.compare_routes = compare_routes
         self.full_velocity = full_velocity
+        self.allow_gaps = allow_gaps  # a route leaving the DEM holds the nearest valid elevation
         self.eco_time_slack = eco_time_slack
         given = {**(strategy_options or {}), **flat_strategy_options}
         known = option_fields()
@@ -120,10 +123,10 @@ class PlanOptions:
         out.update(self.strategy_options)
         return out
 
-    def validate(self) -> None:
+    def validate(self, vehicle: Any = None) -> None:
+        from app.services.user_vehicles import lookup_vehicle
         from simcore.problem import InvalidOptionError, soc_window
         from simcore.strategies import get_strategy, list_strategies
-        from simcore.vehicle import load_vehicle
         from simcore.velocity import DRIVER_PRESETS
 
         if self.route_cost not in ROUTE_COSTS:
@@ -148,7 +151,8 @@ class PlanOptions:
                 kwargs = self.strategy_kwargs(s)
                 if s in self.strategies or set(kwargs) & set(self.strategy_options):
                     get_strategy(s, **kwargs)
-            soc_window(load_vehicle(self.vehicle), soc_init=self.soc_init, soc_min=self.soc_min)
+            soc_window(vehicle if vehicle is not None else lookup_vehicle(self.vehicle),
+                       soc_init=self.soc_init, soc_min=self.soc_min)
         except InvalidOptionError as exc:
             raise PlanOptionError(str(exc)) from None
 
@@ -201,34 +205,46 @@ def route_legs(region, points, cost: str, vehicle, grid):
     return legs
 
 
-def join_profiles(region, legs, use_grade: bool):
-    """Road profiles of consecutive legs as one distance-indexed profile (a dict of arrays)."""
-    from gis.profile import road_profile
+def join_profiles(region, legs, use_grade: bool, allow_gaps: bool = False):
+    """Road profiles of consecutive legs as one distance-indexed profile (a dict of arrays).
 
-    parts = [road_profile(region, leg, use_grade=use_grade) for leg in legs]
+    ``allow_gaps``: where the route leaves the DEM (or crosses a void longer than 100 m) the
+    nearest valid elevation is held (:func:`gis.profile.road_profile` ``on_missing="flag"``)
+    instead of failing; ``length_without_dem_m`` says over how much of the route.
+    """
+    from gis.profile import FLAG_OUTSIDE_DEM, road_profile
+
+    on_missing = "flag" if allow_gaps else "error"
+    parts = [road_profile(region, leg, use_grade=use_grade, on_missing=on_missing) for leg in legs]
     if len(parts) == 1:
         p = parts[0]
-        return {k: getattr(p, k) for k in ("distance_m", "elevation_m", "grade", "speed_limit_mps", "curvature_1_m",
-                                           "stop_distance_m", "stop_kind", "turn_angle_deg", "grade_source",
-                                           "ascent_m", "descent_m")}
-    out: dict[str, Any] = {k: [] for k in ("distance_m", "elevation_m", "grade", "speed_limit_mps", "curvature_1_m")}
-    stops_d: list[float] = []
-    stops_k: list[str] = []
-    stops_a: list[float] = []
-    offset = 0.0
-    for i, p in enumerate(parts):
-        skip = 1 if i else 0
-        out["distance_m"].append(p.distance_m[skip:] + offset)
-        for k in ("elevation_m", "grade", "speed_limit_mps", "curvature_1_m"):
-            out[k].append(getattr(p, k)[skip:])
-        stops_d.extend((p.stop_distance_m + offset).tolist())
-        stops_k.extend(p.stop_kind)
-        stops_a.extend(p.turn_angle_deg.tolist())
-        offset += float(p.distance_m[-1])
-    res: dict[str, Any] = {k: np.concatenate(v) for k, v in out.items()}
-    res.update(stop_distance_m=np.array(stops_d), stop_kind=tuple(stops_k), turn_angle_deg=np.array(stops_a),
-               grade_source=parts[0].grade_source, ascent_m=sum(p.ascent_m for p in parts),
-               descent_m=sum(p.descent_m for p in parts))
+        res = {k: getattr(p, k) for k in ("distance_m", "elevation_m", "grade", "speed_limit_mps", "curvature_1_m",
+                                          "stop_distance_m", "stop_kind", "turn_angle_deg", "grade_source",
+                                          "ascent_m", "descent_m", "elevation_flags")}
+    else:
+        out: dict[str, Any] = {k: [] for k in ("distance_m", "elevation_m", "grade", "speed_limit_mps",
+                                               "curvature_1_m", "elevation_flags")}
+        stops_d: list[float] = []
+        stops_k: list[str] = []
+        stops_a: list[float] = []
+        offset = 0.0
+        for i, p in enumerate(parts):
+            skip = 1 if i else 0
+            out["distance_m"].append(p.distance_m[skip:] + offset)
+            for k in ("elevation_m", "grade", "speed_limit_mps", "curvature_1_m", "elevation_flags"):
+                out[k].append(getattr(p, k)[skip:])
+            stops_d.extend((p.stop_distance_m + offset).tolist())
+            stops_k.extend(p.stop_kind)
+            stops_a.extend(p.turn_angle_deg.tolist())
+            offset += float(p.distance_m[-1])
+        res = {k: np.concatenate(v) for k, v in out.items()}
+        res.update(stop_distance_m=np.array(stops_d), stop_kind=tuple(stops_k), turn_angle_deg=np.array(stops_a),
+                   grade_source=parts[0].grade_source, ascent_m=sum(p.ascent_m for p in parts),
+                   descent_m=sum(p.descent_m for p in parts))
+    outside = (np.asarray(res["elevation_flags"]) == FLAG_OUTSIDE_DEM).astype(float)
+    ds = np.diff(np.asarray(res["distance_m"], dtype=float))
+    # a segment counts in full when both its ends lie outside the DEM, half when one does
+    res["length_without_dem_m"] = float(np.sum(ds * 0.5 * (outside[:-1] + outside[1:]))) if ds.size else 0.0
     return res
 
 
@@ -275,6 +291,8 @@ def plan(
     destination: tuple[float, float],
     options: PlanOptions | None = None,
     progress: Progress | None = None,
+    vehicle: Any = None,
+    region: Any = None,
 ) -> dict[str, Any]:
     """Compute a trip plan (a JSON-ready dict; see module docstring for the stages).
 
@@ -284,16 +302,22 @@ def plan(
     options : PlanOptions
     progress : callable(stage, fraction), optional
         Called as each stage starts (fraction of the stages done, 0-1).
+    vehicle : simcore.vehicle.Vehicle, optional
+        Use this vehicle (e.g. loaded from a TOML file) instead of looking up ``options.vehicle``.
+    region : gis.regions.Region, optional
+        Use this region (e.g. from :func:`gis.regions.region_from_paths`) instead of looking up
+        ``options.region``.
     """
+    from app.services.traces import encode_trace
+    from app.services.user_vehicles import lookup_vehicle
     from gis.regions import load_region
     from simcore.cycle_stats import cycle_statistics
     from simcore.problem import TripProblem
     from simcore.strategies import get_strategy
     from simcore.units import M_PER_MI
-    from simcore.vehicle import load_vehicle
 
     opts = options or PlanOptions()
-    opts.validate()
+    opts.validate(vehicle)
     report = progress or (lambda stage, frac: None)
     n_stages = 3 + len(opts.strategies) + (opts.eco_time_slack is not None)
     timings: dict[str, float] = {}
@@ -301,8 +325,10 @@ def plan(
 
     report("route", 0.0)
     t = time.perf_counter()
-    region = load_region(opts.region)
-    vehicle = load_vehicle(opts.vehicle)
+    if region is None:
+        region = load_region(opts.region)
+    if vehicle is None:
+        vehicle = lookup_vehicle(opts.vehicle)
     points = [tuple(origin), *[tuple(p) for p in opts.via], tuple(destination)]
     legs = route_legs(region, points, opts.route_cost, vehicle, opts.grid_co2_g_per_kwh)
     route_json = _route_json(legs, region)
@@ -310,7 +336,7 @@ def plan(
 
     report("profile", 1 / n_stages)
     t = time.perf_counter()
-    prof = join_profiles(region, legs, opts.use_grade)
+    prof = join_profiles(region, legs, opts.use_grade, opts.allow_gaps)
     timings["profile"] = time.perf_counter() - t
 
     report("velocity", 2 / n_stages)
@@ -326,6 +352,7 @@ def plan(
                                  grid_co2_g_per_kwh=opts.grid_co2_g_per_kwh, **problem_kw)
     dist_mi = problem.trip_distance_m / M_PER_MI
     results: dict[str, Any] = {}
+    traces: dict[str, Any] = {}
     for i, name in enumerate(opts.strategies):
         report(f"strategy {name}", (3 + i) / n_stages)
         t = time.perf_counter()
@@ -337,6 +364,7 @@ def plan(
         entry["soc_trace"] = {"distance_m": _f(res.distance_m[idx], 1), "soc": _f(res.soc[idx]),
                               "soc_ref": _f(res.soc_ref[idx])}
         results[name] = entry
+        traces[name] = encode_trace(res)  # per-step series for trace.csv (not in the plan's JSON)
 
     eco = None
     if opts.eco_time_slack is not None:
@@ -371,6 +399,7 @@ def plan(
             "grade_source": prof["grade_source"],
             "ascent_m": float(prof["ascent_m"]),
             "descent_m": float(prof["descent_m"]),
+            "length_without_dem_m": round(prof["length_without_dem_m"], 1),
             "distance_m": _f(prof["distance_m"][pidx], 1),
             "elevation_m": _f(prof["elevation_m"][pidx], 2),
             "grade": _f(prof["grade"][pidx], 5),
@@ -394,7 +423,9 @@ def plan(
         "timings_s": timings,
         "attribution": region.attribution,
     }
-    return _clean(plan_json)
+    plan_json = _clean(plan_json)
+    plan_json["traces"] = traces
+    return plan_json
 
 
 def compare_routes(region, vehicle, points, opts: PlanOptions) -> list[dict[str, Any]]:
@@ -409,7 +440,7 @@ def compare_routes(region, vehicle, points, opts: PlanOptions) -> list[dict[str,
     rows = []
     for cost in ROUTE_COSTS:
         legs = route_legs(region, points, cost, vehicle, opts.grid_co2_g_per_kwh)
-        prof = join_profiles(region, legs, opts.use_grade)
+        prof = join_profiles(region, legs, opts.use_grade, opts.allow_gaps)
         cycle = cycle_from_profile(prof, opts, name=f"{cost} route")
         problem = TripProblem.create(cycle, vehicle, soc_init=opts.soc_init, soc_min=opts.soc_min,
                                      grid_co2_g_per_kwh=opts.grid_co2_g_per_kwh)

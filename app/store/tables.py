@@ -41,6 +41,16 @@ jobs = Table(
     Index("ix_jobs_status_created", "status", "created_at"),
 )
 
+# user vehicle documents (POST /v1/vehicles): the document and its summary as JSON text
+vehicles = Table(
+    "vehicles", metadata,
+    Column("id", String(64), primary_key=True),
+    Column("created_at", Float, nullable=False),
+    Column("name", String(200), nullable=False),
+    Column("document_json", Text, nullable=False),
+    Column("summary_json", Text, nullable=False),
+)
+
 # re-plans of a plan from the vehicle's progress (POST /v1/plans/{id}/progress), 1, 2, ...
 revisions = Table(
     "revisions", metadata,
