@@ -21,6 +21,7 @@ from starlette.concurrency import run_in_threadpool
 
 from app import problems
 from app.deps import Services
+from app.services.admission import Admission
 from app.services.jobs import JobRunner, warm_up
 from app.services.metrics import Metrics
 from app.settings import Settings, get_settings
@@ -117,7 +118,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     # stored vehicles (the store) and user regions (the regions folder), here and in each worker
     configure_process(settings.store_target, settings.regions_folder)
     store = Store(settings.store_target, pool_size=settings.database_pool_size)
-    services = Services(settings=settings, store=store, runner=JobRunner(settings, store), metrics=metrics)
+    services = Services(settings=settings, store=store, runner=JobRunner(settings, store), metrics=metrics,
+                        admission=Admission())
     metrics.gauge("phev_jobs_pending", "Plans and simulations queued or running.", lambda: services.runner.pending)
     metrics.gauge("phev_ready", "1 when the service is ready.", lambda: 1.0 if services.ready else 0.0)
     metrics.registry.register(_JobEvents(services.runner))
@@ -166,8 +168,22 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         simulations,
         vehicles,
     )
+    from app.security import KeyRing
 
-    app.add_middleware(LimitsAndMetrics, metrics=metrics, max_body_bytes=settings.max_body_bytes)
+    keyring = KeyRing(settings.api_keys, settings.rate_limit_per_min, settings.rate_limit_burst)
+    if not keyring.enabled and settings.host not in ("127.0.0.1", "::1", "localhost"):
+        log.warning("serving on %s without API keys: anyone who can reach it can plan and read plans "
+                    "(set PHEV_API_KEYS, see docs/API.md)", settings.host)
+    app.add_middleware(LimitsAndMetrics, metrics=metrics, max_body_bytes=settings.max_body_bytes,
+                       body_timeout_s=settings.body_timeout_s, keyring=keyring,
+                       page_csp=settings.content_security_policy, max_header_bytes=settings.max_header_bytes)
+    if settings.cors_origins:  # outermost: answers preflights before the key check
+        from starlette.middleware.cors import CORSMiddleware
+
+        app.add_middleware(CORSMiddleware, allow_origins=settings.cors_origins,
+                           allow_methods=["GET", "POST", "DELETE"],
+                           allow_headers=["Authorization", "X-API-Key", "Content-Type", "Prefer"],
+                           expose_headers=["Location", "Retry-After"], max_age=600)
     for module in (plans, simulations, routes, elevation, vehicles, catalogue, reports, health, pages):
         app.include_router(module.router)
     app.mount("/static", StaticFiles(directory=pages.STATIC), name="static")

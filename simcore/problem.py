@@ -25,6 +25,7 @@ from simcore.co2 import Co2Totals, trip_co2
 from simcore.components import layout as L
 from simcore.components.battery import battery_current_a, charge_power_limit_w, ocv_v, soc_after
 from simcore.cycles import DriveCycle
+from simcore.errors import InvalidOptionError
 from simcore.powertrain import (
     FLOW_FIELDS,
     N_FLOW,
@@ -37,10 +38,6 @@ from simcore.powertrain import (
     trip_steps,
 )
 from simcore.vehicle import Vehicle, load_vehicle
-
-
-class InvalidOptionError(ValueError):
-    """A run option out of range (SOC bounds, gains, grid sizes...)."""
 
 
 @njit(cache=True)
@@ -131,7 +128,9 @@ def soc_window(
     The one place where the window's defaults and rules live: missing bounds come from the
     vehicle (``soc_max`` and ``soc_min`` of its battery section, 0.95 and 0.25 for the
     Challenge X, thesis 4.2.2), a missing ``soc_init`` is ``soc_max``; the window must satisfy
-    ``0 <= soc_min < soc_init <= soc_max <= 1`` and lie inside the battery's OCV table.
+    ``0 <= soc_min < soc_init <= soc_max <= 1``, lie inside the vehicle's own SOC window
+    (``battery.soc_min .. battery.soc_max``: the bounds are a property of the battery, so a
+    deeper window is a vehicle variant, not a run option) and inside the battery's OCV table.
 
     Raises
     ------
@@ -141,6 +140,13 @@ def soc_window(
     smax = vehicle.soc_max if soc_max is None else float(soc_max)
     sinit = smax if soc_init is None else float(soc_init)
     smin = vehicle.soc_min if soc_min is None else float(soc_min)
+    lo, hi = float(vehicle.soc_min), float(vehicle.soc_max)
+    if smin < lo or smax > hi or sinit > hi:
+        raise InvalidOptionError(
+            f"SOC bounds outside the battery's window: vehicle {vehicle.id!r} may use SOC {lo:g}..{hi:g}, "
+            f"got soc_min={smin:g}, soc_init={sinit:g}; choose soc_min >= {lo:g} and soc_init <= {hi:g} "
+            "(a deeper window is a vehicle with other battery.soc_min/soc_max)"
+        )
     if not (0.0 <= smin < sinit <= smax <= 1.0):
         raise InvalidOptionError(
             f"SOC bounds must satisfy 0 <= soc_min < soc_init <= soc_max <= 1; got "

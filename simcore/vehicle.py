@@ -23,6 +23,7 @@ from pydantic import ValidationError
 
 from simcore import vehicle_maps as maps
 from simcore.coastdown import coastdown_to_road_load
+from simcore.errors import SimcoreError, UnknownVehicleError
 from simcore.units import GRAVITY_MPS2, RAD_PER_S_PER_RPM, W_PER_KW
 from simcore.vehicle_maps import VEHICLES_PACKAGE, MapError, bundled_maps
 from simcore.vehicle_schema import (
@@ -69,23 +70,21 @@ class VehicleProblem:
         return f"key '{self.key}': {self.message}"
 
 
-class VehicleFileError(ValueError):
+class VehicleFileError(SimcoreError, ValueError):
     """A vehicle document that cannot be used; the message names the file and every key.
 
     ``problems`` holds each :class:`VehicleProblem` (key, reason).
     """
+
+    problem_type = "invalid-vehicle"
+    title = "Invalid vehicle"
 
     def __init__(self, label: str, problems: list[VehicleProblem]):
         self.label = label
         self.problems = list(problems)
         super().__init__(f"{label}: " + "; ".join(str(p) for p in self.problems))
 
-
-class UnknownVehicleError(LookupError):
-    """A vehicle id that is not bundled and is not a path to a TOML file."""
-
-    def __str__(self) -> str:  # LookupError would quote the message like a key
-        return str(self.args[0]) if self.args else ""
+# UnknownVehicleError lives in simcore.errors (the catalogue raises it too) and is re-exported.
 
 
 # --------------------------------------------------------------------------------------------

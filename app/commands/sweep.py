@@ -33,6 +33,7 @@ from pathlib import Path
 from typing import Any
 
 from app.commands.strategy_flags import add_lazily, flag_name, parse_scalar
+from app.errors import UserError
 
 # flag name -> (point key, type); the strategies' options are added from the registry
 # (:func:`axis_flags`)
@@ -69,7 +70,7 @@ def _add_axis_flags(p: argparse.ArgumentParser) -> None:
         p.add_argument(flag_name(flag), dest=flag, metavar="V[,V...]", help=helptext)
 
 
-class SweepSpecError(ValueError):
+class SweepSpecError(UserError):
     """A sweep spec or flag that cannot be turned into a grid."""
 
 

@@ -19,7 +19,7 @@ from fastapi.responses import JSONResponse
 from starlette.concurrency import run_in_threadpool
 
 from app import http_cache
-from app.deps import Services, ServicesDep
+from app.deps import ApiKeyDep, Services, ServicesDep
 from app.problems import ApiProblem
 from app.routes import ERRORS
 from app.schemas import JobOut, PlanList, PlanOut, PlanRequest, ProgressRequest, RouteFeature
@@ -110,6 +110,13 @@ def _record(svc: Services, fut) -> None:
     fut.add_done_callback(done)
 
 
+def overloaded(svc: Services) -> ApiProblem:
+    s = svc.settings
+    return ApiProblem(503, "overloaded", "Too many plans and simulations in progress",
+                      f"{svc.admission.count} plans/simulations are queued or running (limit {s.max_pending}, "
+                      "PHEV_MAX_PENDING); retry after the time in Retry-After", headers={"Retry-After": "2"})
+
+
 def _accepted(svc: Services, job_id: str) -> JSONResponse:
     job = svc.store.get_job(job_id)
     assert job is not None
@@ -124,7 +131,7 @@ def _accepted(svc: Services, job_id: str) -> JSONResponse:
                      "(/v1/jobs/{id}) for progress and then the plan", "links": JOB_LINKS}},
 )
 async def create_plan(
-    body: PlanRequest, svc: ServicesDep, response: Response,
+    body: PlanRequest, svc: ServicesDep, response: Response, api_key: ApiKeyDep,
     prefer: Annotated[str | None, Header(description="`respond-async` to always get a job (202)",
                                          max_length=200)] = None,
 ):
@@ -136,17 +143,21 @@ async def create_plan(
     and then links the plan.
     """
     s = svc.settings
-    if svc.runner.pending >= s.max_pending:
-        raise ApiProblem(503, "overloaded", "Too many plans in progress",
-                         f"{svc.runner.pending} plans/simulations are queued or running (limit {s.max_pending}, "
-                         "PHEV_MAX_PENDING); retry shortly", headers={"Retry-After": "2"})
-    options = body.options_dict()
-    request = body.model_dump(mode="json")
-    est = await run_in_threadpool(preflight_plan, body.origin.pair(), body.destination.pair(), options, s)
-    job_id = new_id()
-    await run_in_threadpool(partial(svc.store.create_job, job_id, "plan", request, owner=svc.runner.instance,
-                                    lease_s=s.job_lease_s))
-    fut = svc.runner.submit_plan(job_id, request, options, attempt=1)
+    slot = svc.admission.try_acquire(svc.settings.max_pending)  # before the first await: admission is atomic
+    if slot is None:
+        raise overloaded(svc)
+    try:
+        options = body.options_dict()
+        request = body.model_dump(mode="json")
+        est = await run_in_threadpool(preflight_plan, body.origin.pair(), body.destination.pair(), options, s)
+        job_id = new_id()
+        await run_in_threadpool(partial(svc.store.create_job, job_id, "plan", request, owner=svc.runner.instance,
+                                        lease_s=s.job_lease_s, api_key_id=api_key))
+        fut = svc.runner.submit_plan(job_id, request, options, attempt=1)
+    except BaseException:
+        slot.release()
+        raise
+    slot.release_when_done(fut)
     _record(svc, fut)
     as_job = (prefer is not None and "respond-async" in prefer.lower()) or est.dp_cells > s.job_threshold_cells
     if as_job:
@@ -168,10 +179,11 @@ def _not_found(kind: str, plan_id: str) -> ApiProblem:
     return ApiProblem(404, f"unknown-{kind}", f"Unknown {kind}", f"no {kind} with id {plan_id!r}")
 
 
-async def load_plan(svc: Services, plan_id: str) -> tuple[float, dict[str, Any]]:
-    stored = await run_in_threadpool(svc.store.get_plan, plan_id)
+async def load_plan(svc: Services, plan_id: str, api_key: str | None = None) -> tuple[float, dict[str, Any]]:
+    """The stored plan (with API keys, only the key's own: another key's plan is a 404)."""
+    stored = await run_in_threadpool(svc.store.get_plan, plan_id, api_key)
     if stored is None:
-        job = await run_in_threadpool(svc.store.get_job, plan_id)
+        job = await run_in_threadpool(svc.store.get_job, plan_id, api_key)
         if job is not None and job["status"] != "succeeded":
             raise ApiProblem(404, "plan-not-ready", "Plan not ready",
                              f"plan {plan_id!r} is {job['status']}; see /v1/jobs/{plan_id}", job=f"/v1/jobs/{plan_id}")
@@ -197,7 +209,7 @@ def _parse_cursor(cursor: str) -> tuple[float, str]:
 @router.get("/plans", tags=["plans"], response_model=PlanList, summary="Stored plans, newest first",
             operation_id="list_plans")
 async def list_plans(
-    svc: ServicesDep,
+    svc: ServicesDep, api_key: ApiKeyDep,
     limit: Annotated[int, Query(ge=1, le=100, description="plans per page")] = 20,
     cursor: Annotated[str | None, Query(max_length=200, description="`next` cursor of the previous page")] = None,
     region: Annotated[str | None, Query(max_length=100, description="only plans of this region")] = None,
@@ -205,7 +217,7 @@ async def list_plans(
     """One page of plans, newest first, with `links.next` (and `next_cursor`) while more remain.
     Keyset paging: a plan stored while you page never shifts or repeats a page."""
     before = _parse_cursor(cursor) if cursor else None
-    rows = await run_in_threadpool(svc.store.list_plans, limit + 1, before, region)
+    rows = await run_in_threadpool(svc.store.list_plans, limit + 1, before, region, api_key)
     more = len(rows) > limit
     rows = rows[:limit]
     items = []
@@ -252,14 +264,14 @@ def _wants_csv(accept: str | None) -> bool:
                              "links": PLAN_LINKS},
                        304: {"description": "Not modified (`If-None-Match` matched the `ETag`)"}})
 async def get_plan(
-    plan_id: str, svc: ServicesDep, request: Request,
+    plan_id: str, svc: ServicesDep, request: Request, api_key: ApiKeyDep,
     format: Annotated[Literal["json", "csv"] | None, Query(
         description="`csv`: the results table, as with `Accept: text/csv` (for links in a browser)")] = None,
 ):
     """The plan as stored (the same as the POST answered). `ETag` and `Cache-Control` are set
     (plans never change); `If-None-Match` with the tag answers 304. `Accept: text/csv` (or
     `?format=csv`) gives the results table as CSV instead: one row per strategy."""
-    created, plan = await load_plan(svc, plan_id)
+    created, plan = await load_plan(svc, plan_id, api_key)
     as_csv = format == "csv" or (format is None and _wants_csv(request.headers.get("accept")))
     tag = http_cache.etag("plan", plan_id, "csv" if as_csv else "json")
     headers = http_cache.cache_headers(tag, http_cache.IMMUTABLE, vary="Accept")
@@ -276,16 +288,17 @@ async def get_plan(
 
 @router.delete("/plans/{plan_id}", tags=["plans"], status_code=204, summary="Delete a stored plan",
                responses={204: {"description": "Deleted (the plan and its job)"}, 409: ERRORS[409]})
-async def delete_plan(plan_id: str, svc: ServicesDep) -> Response:
+async def delete_plan(plan_id: str, svc: ServicesDep, api_key: ApiKeyDep) -> Response:
     """Delete the plan and its job record. A plan whose job is still queued or running answers
     409 (its worker would store it again): wait for the job, then delete. Deleting is final;
-    `PHEV_PLAN_RETENTION_DAYS` deletes old plans on its own."""
-    job = await run_in_threadpool(svc.store.get_job, plan_id)
+    `PHEV_PLAN_RETENTION_DAYS` deletes old plans on its own. With API keys, a key deletes
+    only its own plans (another key's plan is a 404)."""
+    job = await run_in_threadpool(svc.store.get_job, plan_id, api_key)
     if job is not None and job["status"] in ("queued", "running"):
         raise ApiProblem(409, "job-unfinished", "Job still running",
                          f"plan {plan_id!r} is still {job['status']}; delete it once /v1/jobs/{plan_id} has finished",
                          job=f"/v1/jobs/{plan_id}")
-    if not await run_in_threadpool(svc.store.delete_plan, plan_id):
+    if not await run_in_threadpool(svc.store.delete_plan, plan_id, api_key):
         raise _not_found("plan", plan_id)
     for key in [k for k in svc.svg_cache if k[0] == plan_id]:
         svc.svg_cache.pop(key, None)
@@ -296,8 +309,8 @@ async def delete_plan(plan_id: str, svc: ServicesDep) -> Response:
             summary="The plan's route as a GeoJSON Feature", operation_id="get_plan_route",
             responses={200: {"content": {"application/geo+json": {}}},
                        304: {"description": "Not modified (`If-None-Match` matched the `ETag`)"}})
-async def get_plan_route(plan_id: str, svc: ServicesDep, request: Request):
-    _, plan = await load_plan(svc, plan_id)
+async def get_plan_route(plan_id: str, svc: ServicesDep, request: Request, api_key: ApiKeyDep):
+    _, plan = await load_plan(svc, plan_id, api_key)
     tag = http_cache.etag("route", plan_id)
     if http_cache.matches(request, tag):
         return http_cache.not_modified(tag, http_cache.IMMUTABLE)
@@ -311,7 +324,7 @@ async def get_plan_route(plan_id: str, svc: ServicesDep, request: Request):
                              "content": {"text/csv": {"schema": {"type": "string"}}}},
                        304: {"description": "Not modified (`If-None-Match` matched the `ETag`)"}})
 async def get_plan_trace(
-    plan_id: str, svc: ServicesDep, request: Request,
+    plan_id: str, svc: ServicesDep, request: Request, api_key: ApiKeyDep,
     strategy: Annotated[str, Query(max_length=100, description="one of the plan's strategies")],
 ):
     """Per step `k` (reported at its start): `time_s`, `distance_m`, `speed_mps`, `grade`,
@@ -319,7 +332,7 @@ async def get_plan_trace(
     `brake_power_w` (friction braking), `fuel_rate_g_s`."""
     from app.services.traces import decode_trace, trace_csv
 
-    _, plan = await load_plan(svc, plan_id)
+    _, plan = await load_plan(svc, plan_id, api_key)
     traces = plan.get("traces") or {}
     if strategy not in plan["strategies"]:
         msg = f"the plan has no strategy {strategy!r}; it has {', '.join(plan['strategies'])}"
@@ -357,27 +370,28 @@ def _replan(svc: Services, plan_id: str, created: float, plan: dict[str, Any], b
 
 @router.post("/plans/{plan_id}/progress", tags=["plans"], status_code=201,
              summary="Report the vehicle's position, SOC and time; get the plan for the rest of the trip")
-async def post_progress(plan_id: str, body: ProgressRequest, svc: ServicesDep, response: Response):
+async def post_progress(plan_id: str, body: ProgressRequest, svc: ServicesDep, response: Response,
+                        api_key: ApiKeyDep):
     """The rest of the route from the snapped position (re-routed when off the route), the SOC
     reference from the current SOC to the floor (thesis eq. 4.6), the equivalence factor of the
     charge-depletion plan for the rest, and the eco velocity ahead; stored as the plan's next
     revision (`GET /v1/plans/{id}/revisions`)."""
-    created, plan = await load_plan(svc, plan_id)
+    created, plan = await load_plan(svc, plan_id, api_key)
     out = await run_in_threadpool(_replan, svc, plan_id, created, plan, body)
     response.headers["Location"] = out["links"]["self"]
     return out
 
 
 @router.get("/plans/{plan_id}/revisions", tags=["plans"], summary="Every re-plan of a plan, oldest first")
-async def get_revisions(plan_id: str, svc: ServicesDep):
-    await load_plan(svc, plan_id)
+async def get_revisions(plan_id: str, svc: ServicesDep, api_key: ApiKeyDep):
+    await load_plan(svc, plan_id, api_key)
     revs = await run_in_threadpool(svc.store.list_revisions, plan_id)
     return {"plan_id": plan_id, "count": len(revs), "revisions": revs}
 
 
 @router.get("/plans/{plan_id}/revisions/{revision}", tags=["plans"], summary="One re-plan of a plan")
-async def get_revision(plan_id: str, revision: int, svc: ServicesDep):
-    await load_plan(svc, plan_id)
+async def get_revision(plan_id: str, revision: int, svc: ServicesDep, api_key: ApiKeyDep):
+    await load_plan(svc, plan_id, api_key)
     revs = await run_in_threadpool(svc.store.list_revisions, plan_id)
     for r in revs:
         if r["revision"] == revision:
@@ -388,10 +402,10 @@ async def get_revision(plan_id: str, revision: int, svc: ServicesDep):
 
 @router.get("/jobs/{job_id}", tags=["jobs"], response_model=JobOut, summary="Status of a background plan",
             operation_id="get_job", responses={200: {"description": "The job", "links": JOB_LINKS}})
-async def get_job(job_id: str, svc: ServicesDep):
+async def get_job(job_id: str, svc: ServicesDep, api_key: ApiKeyDep):
     """`queued` -> `running` (with `stage` and `progress`) -> `succeeded` (links the plan) or
     `failed` (with the problem). A job unfinished when the server stopped reads `failed`."""
-    job = await run_in_threadpool(svc.store.get_job, job_id)
+    job = await run_in_threadpool(svc.store.get_job, job_id, api_key)
     if job is None:
         raise _not_found("job", job_id)
     return job_out(job)

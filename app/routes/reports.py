@@ -14,7 +14,7 @@ from fastapi.responses import HTMLResponse, Response
 from starlette.concurrency import run_in_threadpool
 
 from app import http_cache
-from app.deps import Services, ServicesDep
+from app.deps import ApiKeyDep, Services, ServicesDep
 from app.routes import ERRORS
 from app.routes.plans import load_plan
 from app.services.reports import SIZES, plan_units, plot_svg, report_html, report_plots
@@ -41,11 +41,12 @@ def _svg(svc: Services, plan_id: str, plan: dict[str, Any], name: str, units, si
 @router.get("/{plan_id}/report", response_class=HTMLResponse, summary="The plan's report page",
             operation_id="get_report",
             responses={200: {"content": {"text/html": {"schema": {"type": "string"}}}}, **NOT_MODIFIED})
-async def get_report(plan_id: str, svc: ServicesDep, request: Request, units: UnitsQuery = None) -> Response:
+async def get_report(plan_id: str, svc: ServicesDep, request: Request, api_key: ApiKeyDep,
+                     units: UnitsQuery = None) -> Response:
     """Route over the region's roads, elevation and grade, velocity, SOC of each strategy
     against distance with SOC_ref, CO2 bars, the results table and the downloads; SVG charts
     inline at desktop and phone size, one stylesheet, no scripts."""
-    created, plan = await load_plan(svc, plan_id)
+    created, plan = await load_plan(svc, plan_id, api_key)
     u = await run_in_threadpool(plan_units, plan, units)
     tag = http_cache.etag("report", plan_id, u.system)
     if http_cache.matches(request, tag):
@@ -62,9 +63,9 @@ async def get_report(plan_id: str, svc: ServicesDep, request: Request, units: Un
             response_class=Response,
             responses={200: {"content": {"image/svg+xml": {"schema": {"type": "string"}}}}, **NOT_MODIFIED})
 async def get_plot(plan_id: str, name: Literal["route", "elevation", "velocity", "soc", "co2", "eco"], svc: ServicesDep,
-                   request: Request, units: UnitsQuery = None,
+                   request: Request, api_key: ApiKeyDep, units: UnitsQuery = None,
                    size: Annotated[Literal["wide", "narrow"], Query(description="desktop or phone layout")] = "wide"):
-    _, plan = await load_plan(svc, plan_id)
+    _, plan = await load_plan(svc, plan_id, api_key)
     u = await run_in_threadpool(plan_units, plan, units)
     tag = http_cache.etag("plot", plan_id, name, u.system, size)
     if http_cache.matches(request, tag):

@@ -50,17 +50,31 @@ def check_dp(strategies: list[str], soc_points: int | None, n_steps: int, settin
     return cells
 
 
+def check_soc_window(vehicle, soc_init: float | None, soc_min: float | None) -> None:
+    """SOC bounds a request gives must lie in the vehicle's SOC window (docs/API.md).
+
+    The rules are :func:`simcore.problem.soc_window`'s (the one place they live); calling it
+    here, before any work is queued, makes a bad window a 422 at once, never a failed job.
+    """
+    from simcore.problem import soc_window
+
+    soc_window(vehicle, soc_init=soc_init, soc_min=soc_min)
+
+
 def preflight_plan(origin: tuple[float, float], destination: tuple[float, float], options: dict[str, Any],
                    settings: Settings) -> WorkEstimate:
-    """Route, profile and velocity once, to check limits; raises the planner's own errors."""
+    """Route, profile and velocity once, to check limits; raises the planner's own errors.
+
+    The region and the vehicle are looked up in the catalogue (ids only, never paths).
+    """
     from app.services import planner
-    from app.services.user_vehicles import lookup_vehicle
-    from gis.regions import load_region
+    from app.services.catalogue import get_region, get_vehicle
 
     opts = planner.PlanOptions(**options)
+    region = get_region(opts.region)  # catalogue ids first: nothing below sees a name it did not list
+    vehicle = get_vehicle(opts.vehicle)
     opts.validate()
-    region = load_region(opts.region)
-    vehicle = lookup_vehicle(opts.vehicle)
+    check_soc_window(vehicle, opts.soc_init, opts.soc_min)
     points = [tuple(origin), *[tuple(p) for p in opts.via], tuple(destination)]
     legs = planner.route_legs(region, points, opts.route_cost, vehicle, opts.grid_co2_g_per_kwh)
     prof = planner.join_profiles(region, legs, opts.use_grade, opts.allow_gaps)

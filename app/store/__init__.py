@@ -161,17 +161,22 @@ class Store:
             yield conn
 
     # ---- plans -------------------------------------------------------------------------
-    def save_plan(self, plan_id: str, request: dict[str, Any], plan: dict[str, Any]) -> float:
+    def save_plan(self, plan_id: str, request: dict[str, Any], plan: dict[str, Any],
+                  api_key_id: str | None = None) -> float:
         now = time.time()
         with self._tx() as db:
             db.execute(delete(plans).where(plans.c.id == plan_id))
             db.execute(plans.insert().values(id=plan_id, created_at=now, request_json=json.dumps(request),
-                                             plan_json=json.dumps(plan)))
+                                             plan_json=json.dumps(plan), api_key_id=api_key_id))
         return now
 
-    def get_plan(self, plan_id: str) -> tuple[float, dict[str, Any]] | None:
+    def get_plan(self, plan_id: str, api_key_id: str | None = None) -> tuple[float, dict[str, Any]] | None:
+        """The plan, or None; with ``api_key_id`` only a plan that key made (else None)."""
+        q = select(plans.c.created_at, plans.c.plan_json).where(plans.c.id == plan_id)
+        if api_key_id is not None:
+            q = q.where(plans.c.api_key_id == api_key_id)
         with self._tx() as db:
-            row = db.execute(select(plans.c.created_at, plans.c.plan_json).where(plans.c.id == plan_id)).first()
+            row = db.execute(q).first()
         return None if row is None else (row.created_at, json.loads(row.plan_json))
 
     def _json_value(self, column, *path: str):
@@ -184,7 +189,7 @@ class Store:
         return func.json_extract(column, "$." + ".".join(path))
 
     def list_plans(self, limit: int, before: tuple[float, str] | None = None,
-                   region: str | None = None) -> list[dict[str, Any]]:
+                   region: str | None = None, api_key_id: str | None = None) -> list[dict[str, Any]]:
         """Plans newest first (``created_at``, then ``id``, descending), at most ``limit``,
         strictly after the ``before`` = ``(created_at, id)`` position (keyset paging), of one
         region or all. Each item: id, created_at, the request, and the trip's distance and
@@ -197,6 +202,8 @@ class Store:
                                     and_(plans.c.created_at == before[0], plans.c.id < before[1])))
         if region is not None:
             query = query.where(self._json_value(plans.c.request_json, "region") == region)
+        if api_key_id is not None:  # with API keys, a key lists only its own plans
+            query = query.where(plans.c.api_key_id == api_key_id)
         query = query.order_by(plans.c.created_at.desc(), plans.c.id.desc()).limit(int(limit))
         with self._tx() as db:
             rows = db.execute(query).all()
@@ -207,13 +214,17 @@ class Store:
         with self._tx() as db:
             return int(db.execute(select(func.count()).select_from(plans)).scalar_one())
 
-    def delete_plan(self, plan_id: str) -> bool:
+    def delete_plan(self, plan_id: str, api_key_id: str | None = None) -> bool:
         """Delete a plan and its job; False if there was neither. A job still queued or running
-        is not deleted (its worker would write the plan back): the caller says so."""
+        is not deleted (its worker would write the plan back): the caller says so. With
+        ``api_key_id`` only that key's plan and job."""
+        pc = [plans.c.id == plan_id] + ([plans.c.api_key_id == api_key_id] if api_key_id is not None else [])
+        jc = [jobs.c.id == plan_id] + ([jobs.c.api_key_id == api_key_id] if api_key_id is not None else [])
         with self._tx() as db:
-            n = db.execute(delete(plans).where(plans.c.id == plan_id)).rowcount
-            db.execute(delete(revisions).where(revisions.c.plan_id == plan_id))
-            n += db.execute(delete(jobs).where(jobs.c.id == plan_id, jobs.c.status.notin_(UNFINISHED))).rowcount
+            n = db.execute(delete(plans).where(*pc)).rowcount
+            if n:  # the plan's re-plans go with it (only when the plan was the caller's to delete)
+                db.execute(delete(revisions).where(revisions.c.plan_id == plan_id))
+            n += db.execute(delete(jobs).where(*jc, jobs.c.status.notin_(UNFINISHED))).rowcount
         return n > 0
 
     def purge_before(self, created_before: float) -> int:
@@ -293,13 +304,14 @@ class Store:
 
     # ---- jobs --------------------------------------------------------------------------
     def create_job(self, job_id: str, kind: str, request: dict[str, Any], *, owner: str | None = None,
-                   lease_s: float = 30.0) -> None:
-        """A new job: claimed by ``owner`` at once (attempt 1, leased), or queued for any replica."""
+                   lease_s: float = 30.0, api_key_id: str | None = None) -> None:
+        """A new job: claimed by ``owner`` at once (attempt 1, leased), or queued for any replica.
+        ``api_key_id``: the API key that asked for it (its plan is stored with the same id)."""
         now = time.time()
         with self._tx() as db:
             db.execute(jobs.insert().values(
                 id=job_id, kind=kind, status="queued", stage="queued", progress=0.0, created_at=now,
-                updated_at=now, request_json=json.dumps(request), owner=owner,
+                updated_at=now, request_json=json.dumps(request), owner=owner, api_key_id=api_key_id,
                 lease_expires_at=None if owner is None else now + lease_s, attempts=0 if owner is None else 1))
 
     def _fence(self, job_id: str, attempt: int | None):
@@ -328,9 +340,10 @@ class Store:
                 owner=None, lease_expires_at=None))
             if cur.rowcount == 0:
                 return False
+            key = db.execute(select(jobs.c.api_key_id).where(jobs.c.id == job_id)).scalar_one_or_none()
             db.execute(delete(plans).where(plans.c.id == job_id))
             db.execute(plans.insert().values(id=job_id, created_at=now, request_json=json.dumps(request),
-                                             plan_json=json.dumps(plan)))
+                                             plan_json=json.dumps(plan), api_key_id=key))
         return True
 
     def fail_job(self, job_id: str, problem: dict[str, Any], attempt: int | None = None) -> bool:
@@ -340,10 +353,11 @@ class Store:
                 lease_expires_at=None))
         return cur.rowcount > 0
 
-    def get_job(self, job_id: str) -> dict[str, Any] | None:
+    def get_job(self, job_id: str, api_key_id: str | None = None) -> dict[str, Any] | None:
+        """The job, or None; with ``api_key_id`` only a job that key made (else None)."""
         with self._tx() as db:
             row = db.execute(select(jobs).where(jobs.c.id == job_id)).mappings().first()
-        if row is None:
+        if row is None or (api_key_id is not None and row["api_key_id"] != api_key_id):
             return None
         job = dict(row)
         job["request"] = json.loads(job.pop("request_json"))

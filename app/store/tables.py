@@ -17,6 +17,7 @@ plans = Table(
     Column("created_at", Float, nullable=False),
     Column("request_json", Text, nullable=False),
     Column("plan_json", Text, nullable=False),
+    Column("api_key_id", String(64)),  # the API key that made it (NULL: no keys configured)
 )
 
 jobs = Table(
@@ -38,6 +39,7 @@ jobs = Table(
     Column("lease_expires_at", Float),
     Column("attempts", Integer, nullable=False, server_default="0"),
     Column("worker", String(200)),  # where the current attempt runs (pid@host or a Dask worker)
+    Column("api_key_id", String(64)),  # the API key that made it (NULL: no keys configured)
     Index("ix_jobs_status_created", "status", "created_at"),
 )
 

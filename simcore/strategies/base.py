@@ -23,14 +23,10 @@ from typing import TYPE_CHECKING, Any, ClassVar, Protocol, TypeVar
 from pydantic import BaseModel, ConfigDict, ValidationError
 from pydantic.fields import FieldInfo
 
-from simcore.problem import InvalidOptionError
+from simcore.errors import InvalidOptionError, UnknownStrategyError
 
 if TYPE_CHECKING:
     from simcore.problem import StrategyResult, TripProblem
-
-
-class UnknownStrategyError(LookupError):
-    """A strategy name that is not registered."""
 
 
 class StrategyOptions(BaseModel):

@@ -91,9 +91,6 @@ def test_a_job_of_a_killed_replica_completes_through_the_other(replicas):
         assert cb.get(f"/v1/plans/{job_id}").json()["id"] == job_id
 
 
-@pytest.mark.xfail(strict=True, reason="admission is not atomic on main yet (issue #10 item 2, engineer A): "
-                   "concurrent POSTs all pass the PHEV_MAX_PENDING check before any of them reserves a slot. "
-                   "Remove this mark with that fix (strict: the test then passes and this mark fails it)")
 def test_a_burst_across_both_replicas_keeps_admission_limits(replicas):
     a, b, store, hold = replicas
     if a.proc is None or a.proc.poll() is not None:  # killed by the test before
