@@ -53,13 +53,6 @@ async def index(svc: ServicesDep) -> HTMLResponse:
     regions = [{**r, "country": r.get("country")} for r in cat.get("regions", {}).values()]
     vehicles = [{"id": vid, "name": v.get("name", vid)} for vid, v in cat.get("vehicles", {}).items()]
     fields = PlanRequest.model_fields
-    extra_selects = []
-    for name in ("velocity", "velocity_model", "speed_profile"):  # eco velocity, once the planner has it
-        f = fields.get(name)
-        choices = getattr(f.annotation, "__args__", ()) if f is not None else ()
-        if f is not None and choices and all(isinstance(c, str) for c in choices):
-            extra_selects.append({"name": name, "label": name.replace("_", " "), "choices": choices,
-                                  "default": f.default})
     factory = fields["strategies"].default_factory
     default_strategies = factory() if factory is not None else []  # type: ignore[call-arg]
     attribution = "© OpenStreetMap contributors"  # every bundled region's roads; each region's own line in JS
@@ -67,7 +60,7 @@ async def index(svc: ServicesDep) -> HTMLResponse:
         regions=regions, vehicles=vehicles, strategies=list(cat.get("strategies", {})),
         default_strategies=default_strategies, default_region=fields["region"].default,
         default_vehicle=fields["vehicle"].default, route_costs=ROUTE_COSTS, drivers=DRIVERS,
-        extra_selects=extra_selects, attribution=attribution, leaflet_version=LEAFLET_VERSION)
+        eco_available="eco_velocity" in fields, attribution=attribution, leaflet_version=LEAFLET_VERSION)
     return HTMLResponse(html)
 
 

@@ -291,3 +291,14 @@ def test_unit_conversions_are_exact():
     assert US.distance_of(1609.344) == 1.0 and SI.distance_of(1000.0) == 1.0
     assert SI.co2_rate_of(160.9344) == pytest.approx(100.0)
     assert math.isclose(US.kg_per_mass, 0.45359237) and math.isclose(SI.gal_to_fuel, 3.785411784)
+
+
+def test_report_shows_the_eco_velocity_when_planned(client, plan):
+    assert 'id="plot-eco"' not in client.get(plan["links"]["report"]).text  # not planned: not shown
+    r = client.post("/v1/plans", json=SHORT_PLAN | {"strategies": ["ev_cs"], "eco_velocity": {"time_slack": 0.05}})
+    assert r.status_code == 201, r.text
+    p = r.json()
+    html = client.get(p["links"]["report"], params={"units": "si"}).text
+    assert 'id="plot-eco"' in html and "speed [km/h]" in html and "speed limit" in html
+    page = client.get("/").text
+    assert 'id="eco"' in page and 'id="time_slack"' in page

@@ -125,7 +125,8 @@
     };
     const rt = $("#round_trips").value.trim();
     if (rt) b.round_trips = Number(rt);
-    form.querySelectorAll("select[data-extra]").forEach((s) => { b[s.name] = s.value; });
+    const eco = $("#eco");
+    if (eco && eco.checked) b.eco_velocity = { time_slack: Number($("#time_slack").value || 0) };
     return b;
   }
 
@@ -237,8 +238,8 @@
     const charts = $("#result-charts");
     charts.replaceChildren();
     const captions = { soc: "State of charge against distance, with SOC_ref", co2: "CO2 per distance by strategy",
-      elevation: "Elevation and grade", velocity: "Predicted velocity" };
-    ["soc", "co2", "elevation", "velocity"].forEach((c) => {
+      elevation: "Elevation and grade", velocity: "Predicted velocity", eco: "Predicted and eco velocity" };
+    ["soc", "co2", "elevation", "velocity"].concat(p.eco ? ["eco"] : []).forEach((c) => {
       const fig = document.createElement("figure");
       fig.className = "chart";
       fig.append(cell("figcaption", captions[c]));
