@@ -292,8 +292,9 @@ def eco_chart(plan: dict[str, Any], u: Units, size: str):
     ax.set_ylim(bottom=0)
     saved = ", ".join(f"{n} {v['percent']:.1f} %" for n, v in eco.get("co2_saved", {}).items()
                       if v.get("percent") is not None)
-    ax.set_title(f"time slack {eco['time_slack']:g}" + (f"; CO2 saved: {saved}" if saved else ""))
-    ax.legend(loc="upper right", framealpha=0.9, ncols=2 if size == "wide" else 1)
+    sep = "\n" if size == "narrow" else "; "
+    ax.set_title(f"time slack {eco['time_slack']:g}" + (f"{sep}CO2 saved: {saved}" if saved else ""))
+    fig.legend(loc="outside lower center", ncols=4 if size == "wide" else 2, frameon=False)  # off the lines
     return fig
 
 
