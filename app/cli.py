@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
 
 # Order here is the order in --help.
@@ -18,6 +19,8 @@ COMMAND_MODULES = [
     "route",
     "elevation",
     "plan",
+    "vehicles",
+    "regions",
     "replan",
     "reproduce",
     "sweep",
@@ -38,6 +41,18 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def configure_catalogue() -> None:
+    """Point the catalogue at the user's regions folder (``PHEV_REGIONS_DIR``) and the store's
+    vehicles (``PHEV_STORE_PATH``), as the server does."""
+    from app.services.user_vehicles import configure_process
+    from app.settings import Settings
+
+    settings = Settings()
+    configure_process(settings.store_file, settings.regions_folder)
+    # processes a command starts (sweep's Dask workers) find the same regions folder
+    os.environ.setdefault("PHEV_REGIONS_DIR", str(settings.regions_folder))
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
@@ -45,6 +60,7 @@ def main(argv: list[str] | None = None) -> int:
         parser.print_help()
         return 2
     try:
+        configure_catalogue()
         return int(args.func(args) or 0)
     except KeyboardInterrupt:
         return 130

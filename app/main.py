@@ -91,14 +91,36 @@ def _extra_schemas(app: FastAPI) -> None:
     app.openapi = openapi  # type: ignore[method-assign]
 
 
+class _JobEvents:
+    """``phev_job_events_total{event}``: the runner's job lifecycle counts, read at scrape time."""
+
+    def __init__(self, runner: JobRunner) -> None:
+        self.runner = runner
+
+    def collect(self):
+        from prometheus_client.core import CounterMetricFamily
+
+        fam = CounterMetricFamily("phev_job_events", "Job events on this server: claimed from the queue, "
+                                  "requeued or interrupted after an owner's lease expired, crashed workers, "
+                                  "plans purged by retention.", labels=["event"])
+        for event, n in sorted(self.runner.counts.items()):
+            fam.add_metric([event], n)
+        yield fam
+
+
 def create_app(settings: Settings | None = None) -> FastAPI:
     """The application, configured by ``settings`` (default: from the environment)."""
     settings = settings or get_settings()
     metrics = Metrics()
+    from app.services.user_vehicles import configure_process
+
+    # stored vehicles (the store) and user regions (the regions folder), here and in each worker
+    configure_process(settings.store_target, settings.regions_folder)
     store = Store(settings.store_target, pool_size=settings.database_pool_size)
     services = Services(settings=settings, store=store, runner=JobRunner(settings, store), metrics=metrics)
     metrics.gauge("phev_jobs_pending", "Plans and simulations queued or running.", lambda: services.runner.pending)
     metrics.gauge("phev_ready", "1 when the service is ready.", lambda: 1.0 if services.ready else 0.0)
+    metrics.registry.register(_JobEvents(services.runner))
 
     @asynccontextmanager
     async def lifespan(app: FastAPI):
@@ -117,7 +139,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             {"name": "simulations", "description": "Strategies on a drive cycle or an uploaded profile"},
             {"name": "routes", "description": "Routing on the bundled road graphs"},
             {"name": "elevation", "description": "DEM elevation and grade"},
-            {"name": "catalogue", "description": "Bundled cycles, vehicles, regions and strategies"},
+            {"name": "vehicles", "description": "Bundled and stored vehicles: documents of one schema"},
+            {"name": "catalogue", "description": "Bundled cycles, regions and strategies"},
             {"name": "reports", "description": "HTML report pages and SVG charts"},
             {"name": "health", "description": "Liveness, readiness and metrics"},
         ],
@@ -132,10 +155,20 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     from fastapi.staticfiles import StaticFiles
 
     from app.middleware import LimitsAndMetrics
-    from app.routes import catalogue, elevation, health, pages, plans, reports, routes, simulations
+    from app.routes import (
+        catalogue,
+        elevation,
+        health,
+        pages,
+        plans,
+        reports,
+        routes,
+        simulations,
+        vehicles,
+    )
 
     app.add_middleware(LimitsAndMetrics, metrics=metrics, max_body_bytes=settings.max_body_bytes)
-    for module in (plans, simulations, routes, elevation, catalogue, reports, health, pages):
+    for module in (plans, simulations, routes, elevation, vehicles, catalogue, reports, health, pages):
         app.include_router(module.router)
     app.mount("/static", StaticFiles(directory=pages.STATIC), name="static")
     return app

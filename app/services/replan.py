@@ -87,23 +87,23 @@ def plan_context(plan_id: str, plan: dict[str, Any], created_at: float = 0.0) ->
         return hit
     from app.services.eco import trip_eco_road
     from app.services.planner import PlanOptions, cycle_from_profile, join_profiles, route_legs
+    from app.services.user_vehicles import lookup_vehicle
     from gis.geodesy import polyline_cumulative_m
     from gis.regions import load_region
     from simcore.eco_velocity import eco_velocity
     from simcore.problem import TripProblem
     from simcore.replan import charge_depletion_factor
-    from simcore.vehicle import load_vehicle
 
     o = dict(plan["options"])
     plan_fields = {"region", "route_cost", "via", "strategies", "seed", "control_step_w", "soc_init", "soc_min",
-                   "vehicle", "grid_co2_g_per_kwh", "round_trips", "use_grade", "driver"}
+                   "vehicle", "grid_co2_g_per_kwh", "round_trips", "use_grade", "driver", "allow_gaps"}
     opts = PlanOptions(**{k: v for k, v in o.items() if k in plan_fields})
     region = load_region(opts.region)
-    vehicle = load_vehicle(opts.vehicle)
+    vehicle = lookup_vehicle(opts.vehicle)  # bundled or stored (POST /v1/vehicles)
     origin = (plan["origin"]["lat_deg"], plan["origin"]["lon_deg"])
     dest = (plan["destination"]["lat_deg"], plan["destination"]["lon_deg"])
     legs = route_legs(region, [origin, *opts.via, dest], opts.route_cost, vehicle, opts.grid_co2_g_per_kwh)
-    prof = join_profiles(region, legs, opts.use_grade)
+    prof = join_profiles(region, legs, opts.use_grade, opts.allow_gaps)
     cycle = cycle_from_profile(prof, opts, name=f"{region.name} route")
     problem_kw = {} if opts.control_step_w is None else {"control_step_w": opts.control_step_w}
     problem = TripProblem.create(cycle, vehicle, soc_init=opts.soc_init, soc_min=opts.soc_min,
@@ -268,7 +268,7 @@ def _rerouted(ctx: PlanContext, lat_deg: float, lon_deg: float, d_poly: float, s
               else (float(first.lat_deg[0]), float(first.lon_deg[0])))
     t = time.perf_counter()
     new = route(ctx.region, (lat_deg, lon_deg), target, cost=o.route_cost if o.route_cost != "co2" else "distance")
-    prof = join_profiles(ctx.region, [new], o.use_grade)
+    prof = join_profiles(ctx.region, [new], o.use_grade, o.allow_gaps)
     timings["route"] = time.perf_counter() - t
     boundary = (leg + 1) * leg_m  # where the rest of the original trip starts
     new_road = trip_eco_road(prof, o.driver, o.seed, None)
