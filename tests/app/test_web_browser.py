@@ -43,20 +43,31 @@ MIN_CHART_TEXT_JS = """() => {
 }"""
 
 
-class Watch:
-    """Requests that left the server, console errors and page errors of one page."""
+# the strictest policy the pages are built for: no inline script or style at all (the server's
+# own policy may allow more; this one is set on the page and report documents by the test)
+STRICT_CSP = ("default-src 'none'; script-src 'self'; style-src 'self'; img-src 'self'; connect-src 'self'; "
+              "base-uri 'none'; form-action 'self'")
 
-    def __init__(self, page, base: str) -> None:
+
+class Watch:
+    """Requests that left the server, console errors and page errors of one page (a CSP
+    violation is a console error)."""
+
+    def __init__(self, page, base: str, strict_csp: bool = True) -> None:
         self.external: list[str] = []
         self.errors: list[str] = []
         local = re.compile(r"^(" + re.escape(base) + r"/|data:|blob:|about:)")
+        pages = re.compile(re.escape(base) + r"(/|/v1/plans/[^/]+/report(\?.*)?)$")
 
         def route(r):
-            if local.match(r.request.url):
-                r.continue_()
-            else:
+            if not local.match(r.request.url):
                 self.external.append(r.request.url)
                 r.abort()
+            elif strict_csp and pages.match(r.request.url):
+                resp = r.fetch()
+                r.fulfill(response=resp, headers={**resp.headers, "content-security-policy": STRICT_CSP})
+            else:
+                r.continue_()
 
         page.route("**/*", route)
         page.on("console", lambda m: self.errors.append(f"console: {m.text}") if m.type == "error" else None)
@@ -82,11 +93,11 @@ def browser(tmp_path_factory):
 def open_page(browser, live_server):
     pages = []
 
-    def open_(viewport):
+    def open_(viewport, strict_csp: bool = True):
         ctx = browser.new_context(viewport=viewport)
         page = ctx.new_page()
         pages.append((ctx, page))
-        return page, Watch(page, live_server.url)
+        return page, Watch(page, live_server.url, strict_csp)
 
     yield open_
     for ctx, _ in pages:
@@ -106,6 +117,7 @@ def test_plan_a_trip_by_clicking_the_map(open_page, live_server, viewport, tag):
     page.goto(live_server.url + "/")
     expect(page.locator("body")).to_have_attribute("data-roads", "columbus", timeout=60_000)
     expect(page.locator(".leaflet-control-attribution")).to_contain_text("OpenStreetMap")
+    assert page.evaluate("document.querySelector('#map').clientHeight") > 250  # the stylesheet applied
     shot(page, f"plan-page-{tag}")
     for s in ("aecms_preview", "dp"):  # keep the test's plan cheap
         page.locator(f"#strategy-{s}").set_checked(False)
@@ -177,7 +189,7 @@ def test_report_reads_well(open_page, live_server, plan_id, viewport, tag):
 def test_api_docs_fully_offline(open_page, live_server, path, ready):
     from playwright.sync_api import expect
 
-    page, watch = open_page(DESKTOP)
+    page, watch = open_page(DESKTOP, strict_csp=False)  # Swagger UI and ReDoc need inline script and style
     page.goto(live_server.url + path)
     expect(page.locator(ready).first).to_contain_text("phev-planner", timeout=60_000)
     if path == "/redoc":
