@@ -23,6 +23,7 @@ def run(args: argparse.Namespace) -> int:
     import uvicorn
 
     from app.main import create_app
+    from app.services.executors import ExecutorError
     from app.settings import Settings
     from app.store import StoreError
 
@@ -32,7 +33,7 @@ def run(args: argparse.Namespace) -> int:
         settings = settings.model_copy(update=overrides)
     try:
         app = create_app(settings)
-    except StoreError as exc:  # one line an operator can act on, not a traceback
+    except (StoreError, ExecutorError) as exc:  # one line an operator can act on, not a traceback
         print(f"error: {exc}", file=sys.stderr)
         return 1
     where = app.state.services.store.describe()

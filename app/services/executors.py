@@ -39,6 +39,10 @@ PR_SET_PDEATHSIG = 1
 WATCHDOG_PERIOD_S = 0.5
 
 
+class ExecutorError(RuntimeError):
+    """The executor a setting names cannot be used (a message an operator can act on)."""
+
+
 class WorkerCrashed(RuntimeError):
     """The worker process running a task died before answering."""
 
@@ -270,8 +274,12 @@ def make_executor(kind: str, workers: int, *, warm: bool, dask_scheduler: str | 
     if kind == "thread":
         return ThreadSlots(workers)
     if kind == "dask":
+        import importlib.util
+
         if not dask_scheduler:
-            raise ValueError("PHEV_EXECUTOR=dask needs PHEV_DASK_SCHEDULER (e.g. tcp://127.0.0.1:8786)")
+            raise ExecutorError("PHEV_EXECUTOR=dask needs PHEV_DASK_SCHEDULER (e.g. tcp://127.0.0.1:8786)")
+        if importlib.util.find_spec("distributed") is None:
+            raise ExecutorError("PHEV_EXECUTOR=dask needs Dask: pip install 'phev-planner[dask]'")
         return DaskCluster(dask_scheduler, init, (warm, 1))
     threads = max(1, (os.cpu_count() or 1) // workers)
     return ProcessSlots(workers, init, (warm, threads))

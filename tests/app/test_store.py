@@ -222,6 +222,7 @@ def _serve(env: dict[str, str]) -> tuple[int, str]:
     import app.cli  # noqa: F401
     import app.commands.serve  # noqa: F401
     import app.main  # noqa: F401
+    import app.services.executors  # noqa: F401
 
     rfd, wfd = os.pipe()
     pid = os.fork()
@@ -261,6 +262,15 @@ def test_store_faults_stop_serve_with_one_line(fault_dir):
         lines = err.strip().splitlines()
         assert len(lines) == 1 and lines[0].startswith("error: cannot") and words in lines[0], (case, err)
         assert str(path.parent) in lines[0], case
+
+
+def test_dask_executor_without_a_scheduler_is_one_line(tmp_path):
+    env = {**os.environ, "PHEV_STORE_PATH": str(tmp_path / "plans.sqlite"), "PHEV_EXECUTOR": "dask"}
+    r = subprocess.run([sys.executable, "-m", "app.cli", "serve", "--port", "0"], cwd=ROOT, env=env,
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 1
+    assert r.stderr.strip().splitlines() == ["error: PHEV_EXECUTOR=dask needs PHEV_DASK_SCHEDULER "
+                                             "(e.g. tcp://127.0.0.1:8786)"]
 
 
 def test_postgres_that_does_not_answer_is_one_line():
