@@ -112,6 +112,10 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     """The application, configured by ``settings`` (default: from the environment)."""
     settings = settings or get_settings()
     metrics = Metrics()
+    from app.services.user_vehicles import configure_process
+
+    # stored vehicles (the store) and user regions (the regions folder), here and in each worker
+    configure_process(settings.store_target, settings.regions_folder)
     store = Store(settings.store_target, pool_size=settings.database_pool_size)
     services = Services(settings=settings, store=store, runner=JobRunner(settings, store), metrics=metrics)
     metrics.gauge("phev_jobs_pending", "Plans and simulations queued or running.", lambda: services.runner.pending)
@@ -135,7 +139,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             {"name": "simulations", "description": "Strategies on a drive cycle or an uploaded profile"},
             {"name": "routes", "description": "Routing on the bundled road graphs"},
             {"name": "elevation", "description": "DEM elevation and grade"},
-            {"name": "catalogue", "description": "Bundled cycles, vehicles, regions and strategies"},
+            {"name": "vehicles", "description": "Bundled and stored vehicles: documents of one schema"},
+            {"name": "catalogue", "description": "Bundled cycles, regions and strategies"},
             {"name": "reports", "description": "HTML report pages and SVG charts"},
             {"name": "health", "description": "Liveness, readiness and metrics"},
         ],
@@ -150,10 +155,20 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     from fastapi.staticfiles import StaticFiles
 
     from app.middleware import LimitsAndMetrics
-    from app.routes import catalogue, elevation, health, pages, plans, reports, routes, simulations
+    from app.routes import (
+        catalogue,
+        elevation,
+        health,
+        pages,
+        plans,
+        reports,
+        routes,
+        simulations,
+        vehicles,
+    )
 
     app.add_middleware(LimitsAndMetrics, metrics=metrics, max_body_bytes=settings.max_body_bytes)
-    for module in (plans, simulations, routes, elevation, catalogue, reports, health, pages):
+    for module in (plans, simulations, routes, elevation, vehicles, catalogue, reports, health, pages):
         app.include_router(module.router)
     app.mount("/static", StaticFiles(directory=pages.STATIC), name="static")
     return app

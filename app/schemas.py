@@ -121,6 +121,8 @@ class PlanRequest(StrategyOptions):
                                   max_length=8, description="power-split strategies (GET /v1/strategies)")
     round_trips: int | None = Field(None, ge=1, le=50, description="make the trip N round trips (velocity and grade reversed)")
     use_grade: bool = Field(True, description="use the region's DEM grade (false: flat)")
+    allow_gaps: bool = Field(False, description="where the route leaves the DEM, hold the nearest valid elevation "
+                             "(the plan reports elevation.length_without_dem_m) instead of answering 422")
     driver: Literal["calm", "typical", "brisk"] = Field("typical", description="driver preset of the velocity model")
     compare_routes: bool = Field(False, description="also compare the CO2 of the distance, time and co2 routes")
     full_velocity: bool = Field(False, description="return the whole 1 Hz velocity (else down-sampled to 1500 points)")
@@ -403,12 +405,22 @@ class VehicleInfo(BaseModel):
     name: str
 
 
+class DemCoverage(BaseModel):
+    bounds_deg: list[float] = Field(description="the DEM's own [min_lon, min_lat, max_lon, max_lat] [deg]")
+    node_share: float = Field(description="share of the road graph's nodes with a valid elevation [-]")
+    nodes_covered: int
+    nodes_outside: int
+    nodes_void: int
+
+
 class RegionInfo(BaseModel):
     model_config = ConfigDict(extra="allow")
     name: str
-    bounds_deg: list[float] = Field(description="[min_lon, min_lat, max_lon, max_lat] [deg]")
+    bounds_deg: list[float] = Field(description="the road network's [min_lon, min_lat, max_lon, max_lat] [deg]")
     attribution: str
     has_dem: bool
+    dem: DemCoverage | None = Field(None, description="the DEM's coverage (null without a DEM)")
+    source: str = Field("bundled", description='"bundled" or "user" (phev-planner regions add)')
 
 
 class StrategyOptionInfo(BaseModel):

@@ -30,7 +30,7 @@ def register(subparsers: Any) -> None:
         "grade, a predicted 1 Hz velocity, then each strategy's charge-depletion plan and CO2. "
         "Example (the thesis's 315 North route, 4 round trips): phev-planner plan --thesis-315",
     )
-    p.add_argument("--region", default="columbus", help="bundled region (columbus, portland, andorra)")
+    p.add_argument("--region", default="columbus", help="region (bundled: columbus, portland, andorra; yours: phev-planner regions list)")
     p.add_argument("--from", dest="origin", type=latlon, metavar="LAT,LON", help="origin")
     p.add_argument("--to", dest="destination", type=latlon, metavar="LAT,LON", help="destination")
     p.add_argument("--via", type=latlon, action="append", default=[], metavar="LAT,LON",
@@ -43,6 +43,9 @@ def register(subparsers: Any) -> None:
                    help="comma-separated strategy names")
     p.add_argument("--round-trips", type=int, default=None, help="make it N round trips (velocity and grade reversed)")
     p.add_argument("--no-grade", action="store_true", help="ignore the DEM (grade 0)")
+    p.add_argument("--allow-gaps", action="store_true",
+                   help="where the route leaves the DEM, hold the nearest valid elevation (the plan reports "
+                        "the length without DEM) instead of failing")
     p.add_argument("--driver", default="typical", help="driver preset: calm, typical, brisk")
     p.add_argument("--seed", type=int, default=None,
                    help="seed of the velocity model's signal rule and of the preview noise")
@@ -50,7 +53,8 @@ def register(subparsers: Any) -> None:
                    help="control resolution of the power split [W] (default 1000)")
     p.add_argument("--soc-init", type=float, default=None, help="initial SOC [-] (default the vehicle's)")
     p.add_argument("--soc-min", type=float, default=None, help="lowest SOC [-] (default the vehicle's)")
-    p.add_argument("--vehicle", default="challenge_x_phev")
+    p.add_argument("--vehicle", default="challenge_x_phev", metavar="ID_OR_FILE",
+                   help="bundled or stored vehicle id, or a vehicle TOML file (phev-planner vehicles new)")
     p.add_argument("--grid-co2-g-per-kwh", type=float, default=None)
     p.add_argument("--compare-routes", action="store_true",
                    help="also show the CO2 of the distance, time and co2 routes side by side")
@@ -83,21 +87,29 @@ def run(args: argparse.Namespace) -> int:
         strategies=[s.strip() for s in args.strategies.split(",") if s.strip()],
         seed=args.seed, control_step_w=args.control_step_w, soc_init=args.soc_init, soc_min=args.soc_min,
         vehicle=args.vehicle, grid_co2_g_per_kwh=args.grid_co2_g_per_kwh, round_trips=round_trips,
-        use_grade=not args.no_grade, driver=args.driver, compare_routes=args.compare_routes,
+        use_grade=not args.no_grade, allow_gaps=args.allow_gaps, driver=args.driver,
+        compare_routes=args.compare_routes,
         full_velocity=args.full_velocity, strategy_options=strategy_options(args, exclude=("seed", "control_step_w")),
         eco_time_slack=(0.0 if args.time_slack is None else args.time_slack) if args.eco else None,
     )
+    from pathlib import Path
+
+    vehicle = None
+    if Path(args.vehicle).suffix == ".toml" or Path(args.vehicle).is_file():
+        from simcore.vehicle import load_vehicle
+
+        vehicle = load_vehicle(args.vehicle)
     if args.time_slack is not None and not args.eco:
         raise PlanOptionError("--time-slack needs --eco")
     if sys.stderr.isatty():
         with stage_bar() as progress:
-            result = plan(origin, dest, opts, progress=progress)
+            result = plan(origin, dest, opts, progress=progress, vehicle=vehicle)
     else:
         def log_stage(stage: str, frac: float) -> None:
             if not args.json:  # a log (pipe or file) gets one line per stage
                 print(f"[{frac:4.0%}] {stage}", file=sys.stderr, flush=True)
 
-        result = plan(origin, dest, opts, progress=log_stage)
+        result = plan(origin, dest, opts, progress=log_stage, vehicle=vehicle)
     result.pop("traces", None)  # the compact per-step store of the API's trace.csv
     if args.json:
         print(json.dumps(result))
@@ -136,7 +148,8 @@ def format_plan(p: dict[str, Any]) -> str:
         f"region      {p['region']}   route cost: {r['cost']}",
         f"route       {r['length_m'] / 1000:.2f} km one way, free-flow {r['free_flow_time_s'] / 60:.1f} min",
         f"roads       {roads}",
-        f"grade       source {e['grade_source']}, ascent {e['ascent_m']:.0f} m, descent {e['descent_m']:.0f} m",
+        f"grade       source {e['grade_source']}, ascent {e['ascent_m']:.0f} m, descent {e['descent_m']:.0f} m"
+        + (f"; {e['length_without_dem_m']:.0f} m without DEM (elevation held)" if e.get("length_without_dem_m") else ""),
         f"trip        {trip['distance_m'] / 1000:.2f} km ({trip['distance_mi']:.2f} mi), {trip['duration_s'] / 60:.1f} min"
         + (f", {trip['round_trips']} round trips" if trip["round_trips"] else ""),
         f"velocity    average moving speed {v['statistics']['average_moving_speed_mps'] / MPS_PER_MPH:.1f} mph, "
