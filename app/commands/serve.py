@@ -45,6 +45,7 @@ def run(args: argparse.Namespace) -> int:
 
     from app.main import create_app
     from app.server import uvicorn_options
+    from app.services.executors import ExecutorError
     from app.settings import Settings
     from app.store import StoreError
 
@@ -54,7 +55,7 @@ def run(args: argparse.Namespace) -> int:
         settings = settings.model_copy(update=overrides)
     try:
         app = create_app(settings)
-    except StoreError as exc:  # one line an operator can act on, not a traceback
+    except (StoreError, ExecutorError) as exc:  # one line an operator can act on, not a traceback
         print(f"error: {exc}", file=sys.stderr)
         return 1
     where = app.state.services.store.describe()
