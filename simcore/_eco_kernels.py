@@ -228,8 +228,8 @@ def transition_costs(ds, grade, n_state_max, zero, inner_ptr, inner_frac, inner_
 
 @njit(cache=True)
 def backward(cost, lo, cnt, ds, v_state, mu, end_state, start_state):
-    """Cost-to-go from ``start_state`` at node 0 to ``end_state`` at the last node (0: standstill)
-    and the policy for time price ``mu`` [g/s].
+    """Cost-to-go of every state at node 0 to ``end_state`` at the last node (0: standstill) and
+    the policy for time price ``mu`` [g/s] (``start_state`` is kept for the call's symmetry).
 
     ``pol[i, a]`` is the transition index ``t`` chosen from state ``a`` at node ``i``
     (-1: no admissible continuation).
@@ -259,7 +259,7 @@ def backward(cost, lo, cnt, ds, v_state, mu, end_state, start_state):
             j_cur[a] = best
             pol[i, a] = bt
         j_next, j_cur = j_cur, j_next
-    return j_next[start_state], pol
+    return j_next, pol
 
 
 @njit(cache=True)

@@ -572,6 +572,7 @@ def eco_velocity(road: EcoRoad, vehicle: Vehicle, *, equivalence_factor: float,
                  soc_min: float | None = None, soc_max: float | None = None,
                  if_infeasible: str = "raise", start_speed_mps: float = 0.0,
                  end_speed_mps: float | None = None, price_tolerance: float = 1e-4,
+                 price_guess: float | None = None,
                  name: str = "eco") -> EcoVelocity:
     """The CO2-optimal velocity on ``road`` within ``time_budget_s`` (see module docstring).
 
@@ -596,10 +597,15 @@ def eco_velocity(road: EcoRoad, vehicle: Vehicle, *, equivalence_factor: float,
         SOC window whose middle sets the OCV weighing battery power (default the vehicle's).
     start_speed_mps, end_speed_mps : float [m/s]
         Speed at the first and the last node when the road does not start or end with a stop
-        (a re-plan from a moving vehicle, a horizon joined to a plan); the nearest state is used.
+        (a re-plan from a moving vehicle, a horizon joined to a plan); the nearest state is used,
+        and a start speed from which the road cannot be driven (too fast to stop in time) moves
+        to the nearest one that can (``speed_mps[0]`` says which).
     price_tolerance : float [-]
         Relative width at which the bisection on the time price stops (the profile returned
         always meets the budget; a wider bracket may leave a little more time unused).
+    price_guess : float [g/s], optional
+        A time price near the answer (e.g. the plan's, when re-planning a stretch of it): the
+        bisection brackets around it first.
     if_infeasible : {"raise", "fastest"}
         When even the fastest profile on the grid arrives after ``time_budget_s``: raise
         :class:`TimeBudgetError` (default), or return the fastest profile with
@@ -636,10 +642,14 @@ def eco_velocity(road: EcoRoad, vehicle: Vehicle, *, equivalence_factor: float,
         states, moving_s, co2 = K.forward(cost, lo, pol, ds, v_state, a0)
         return states, moving_s + dwell, co2
 
+    j_fast, _ = K.backward(cost, lo, cnt, ds, v_state, MIN_TIME_PRICE_G_PER_S, b_end, a0)
+    if not np.isfinite(j_fast[a0]):
+        ok = np.flatnonzero(np.isfinite(j_fast))
+        if road.stop[0] or ok.size == 0:
+            raise EcoVelocityError("no admissible profile on this road (a segment the vehicle cannot drive "
+                                   "within the limits and its power)")
+        a0 = int(ok[np.argmin(np.abs(ok - a0))])  # a start speed from which the rest can be driven
     fast = solve(MIN_TIME_PRICE_G_PER_S)
-    if not math.isfinite(fast[1]):
-        raise EcoVelocityError("no admissible profile on this road (a segment the vehicle cannot drive "
-                               "within the limits and its power)")
     min_time = fast[1]
     best = solve(0.0)
     mu = 0.0
@@ -655,7 +665,13 @@ def eco_velocity(road: EcoRoad, vehicle: Vehicle, *, equivalence_factor: float,
                 f"time budget {time_budget_s:.0f} s is shorter than the fastest profile within the limits "
                 f"({min_time:.0f} s); allow more time (a larger time_slack)")
         lo_mu, hi_mu, hi_sol = 0.0, 0.5, None
-        while hi_mu < MIN_TIME_PRICE_G_PER_S:
+        if price_guess is not None and price_guess > 0:  # bracket around a known price first
+            lo_try = solve(0.5 * price_guess)
+            if lo_try[1] <= time_budget_s:
+                hi_mu, hi_sol = 0.5 * price_guess, lo_try
+            else:
+                lo_mu, hi_mu = 0.5 * price_guess, 2.0 * price_guess
+        while hi_sol is None and hi_mu < MIN_TIME_PRICE_G_PER_S:
             cand = solve(hi_mu)
             if cand[1] <= time_budget_s:
                 hi_sol = cand

@@ -118,7 +118,8 @@ def _ecms_final_soc(pt, fuel, chem, batt, count, kind, dt, k0, soc0, soc_min, so
 
 
 def charge_depletion_factor(problem, *, from_step: int = 0, soc_now: float | None = None, s_max: float = 20.0,
-                            tolerance: float = FACTOR_TOLERANCE, soc_margin: float = 0.002) -> ChargeDepletionFactor:
+                            tolerance: float = FACTOR_TOLERANCE, soc_margin: float = 0.002,
+                            guess: float | None = None) -> ChargeDepletionFactor:
     """The constant factor whose ECMS run ends at the floor (module Notes).
 
     Parameters
@@ -136,6 +137,9 @@ def charge_depletion_factor(problem, *, from_step: int = 0, soc_now: float | Non
         Width of the final bracket.
     soc_margin : float [-]
         Reserve above the floor the ECMS keeps (as the strategies' ``soc_margin``).
+    guess : float [-], optional
+        A factor near the answer (the last one, when re-planning): the search brackets
+        ``guess +- 0.25`` first and widens only if the answer lies outside.
 
     Notes
     -----
@@ -179,6 +183,15 @@ def charge_depletion_factor(problem, *, from_step: int = 0, soc_now: float | Non
         return ChargeDepletionFactor(float(s_max), float(hi_soc), within_aer, runs)
     lo, hi = 0.0, float(s_max)  # soc_final(lo) <= target < soc_final(hi)
     soc_lo = lo_soc
+    if guess is not None and 0.25 < guess < s_max - 0.25:
+        a, b = guess - 0.25, guess + 0.25
+        soc_a, soc_b = final_soc(a), final_soc(b)
+        if soc_a <= target < soc_b:
+            lo, hi, soc_lo = a, b, soc_a
+        elif soc_b <= target:
+            lo, soc_lo = b, soc_b
+        else:
+            hi = a
     while hi - lo > tolerance:
         mid = 0.5 * (lo + hi)
         soc_mid = final_soc(mid)

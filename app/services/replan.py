@@ -10,8 +10,8 @@ trip), its ``soc`` and the elapsed ``time_s``. The answer (a *revision* of the p
   distance (thesis eq. 4.6 re-anchored, :func:`simcore.replan.soc_reference`);
 * **the equivalence factor to use now**: the constant factor of the charge-depletion plan for
   the rest of the trip from the current SOC (:func:`simcore.replan.charge_depletion_factor`);
-* **the eco velocity ahead** over :data:`HORIZON_M` (or the rest, if shorter): the eco DP
-  from the vehicle's speed, joined at the horizon's end to the plan's eco speed there, within
+* **the eco velocity ahead** over :data:`HORIZON_M` (to the first stop beyond it, or the
+  end): the eco DP from the vehicle's speed to the plan's standstill there, within
   the time the plan's eco profile takes over that stretch less any delay so far (a vehicle
   behind schedule is given the stretch's fastest profile if it cannot catch up). Off the
   route, the eco velocity covers the whole new rest within the time left.
@@ -199,16 +199,20 @@ def progress(ctx: PlanContext, *, soc: float, time_s: float | None, lat_deg: flo
     k_step = int(np.clip(np.searchsorted(pr.steps.distance_end_m, d_road * pr.trip_distance_m / trip_m), 0,
                          pr.steps.dt_s.size - 1))
     t = time.perf_counter()
-    cd = charge_depletion_factor(pr, from_step=k_step, soc_now=soc, tolerance=0.01)
+    cd = charge_depletion_factor(pr, from_step=k_step, soc_now=soc, tolerance=0.01,
+                                 guess=ctx.eco.equivalence_factor)
     timings["equivalence_factor"] = time.perf_counter() - t
     ref_d = np.linspace(d_road, trip_m, 51)
     ref = soc_reference(ref_d, distance_now_m=d_road, soc_now=soc, trip_distance_m=trip_m, soc_final=pr.soc_min)
     # eco velocity ahead: the horizon, joined to the plan's eco speed at its end
     t = time.perf_counter()
-    v_plan_now, t_plan_now = _eco_at(ctx, d_road)
-    v_now = v_plan_now if speed_mps is None else float(speed_mps)
+    _, t_plan_now = _eco_at(ctx, d_road)
     tail, cut = ctx.road.tail(d_road)
-    ahead = tail.head(min(horizon_m, tail.length_m))
+    v_now = _eco_at(ctx, cut)[0] if speed_mps is None else float(speed_mps)  # the plan's speed at the cut node
+    # the horizon ends at the first stop beyond horizon_m: a standstill in the plan too, so
+    # the stretch joins the plan exactly (or at the plan's speed there, if no stop follows)
+    stops_after = tail.distance_m[tail.stop & (tail.distance_m >= min(horizon_m, tail.length_m))]
+    ahead = tail.head(float(stops_after[0]) if stops_after.size else tail.length_m)
     end_m = cut + ahead.length_m
     v_plan_end, t_plan_end = _eco_at(ctx, end_m)
     if time_s is None:  # on schedule
@@ -218,7 +222,8 @@ def progress(ctx: PlanContext, *, soc: float, time_s: float | None, lat_deg: flo
     eco = eco_velocity(ahead, ctx.vehicle, equivalence_factor=cd.equivalence_factor,
                        time_budget_s=max(budget, 1.0), driver=ctx.opts.driver, soc_min=pr.soc_min,
                        soc_max=pr.soc_max, if_infeasible="fastest", start_speed_mps=v_now,
-                       end_speed_mps=v_plan_end, price_tolerance=0.02, name="eco ahead")
+                       end_speed_mps=v_plan_end, price_tolerance=0.02,
+                       price_guess=ctx.eco.time_price_g_per_s or None, name="eco ahead")
     timings["eco_velocity"] = time.perf_counter() - t
     timings["total"] = time.perf_counter() - t0
     return {

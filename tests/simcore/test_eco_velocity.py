@@ -191,7 +191,8 @@ def test_dp_matches_brute_force_on_a_tiny_road(veh):
             if total < best:
                 best, best_seq = total, seq
         assert best_seq is not None and math.isfinite(best)
-        j0, pol = K.backward(cost, lo, cnt, ds, v_state, mu, 0, 0)
+        j_all, pol = K.backward(cost, lo, cnt, ds, v_state, mu, 0, 0)
+        j0 = j_all[0]
         states, _, _ = K.forward(cost, lo, pol, ds, v_state, 0)
         assert j0 == pytest.approx(best, rel=1e-6)
         dp_total = sum(stage(i, a, b) for i, (a, b) in enumerate(itertools.pairwise(states)))
