@@ -191,6 +191,10 @@ def write_report(an: dict[str, Any], meta: dict[str, Any], figures: list[Path], 
     a(_md_table(["trace", "distance [mi]", *[f"{lab} [g/mi]" for lab in labels]], rows) + "\n")
     a(_fig(figs_rel, "fig_beyond_recorded_traces", "strategies on recorded traces") + "\n")
     a(_traces_sentence(trs) + "\n")
+    if an.get("eco"):
+        from research.eco import eco_section
+
+        a(eco_section(an["eco"]))
     a("## How to rerun\n")
     a("```console\n$ phev-planner reproduce --out docs            # full run (this report)\n"
       "$ phev-planner reproduce --out /tmp/r --quick   # a few minutes, CI\n"

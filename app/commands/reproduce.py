@@ -65,6 +65,9 @@ def reproduce(out_dir: str | Path, *, quick: bool = False, scheduler: str | None
     report_failures(res)
     data_paths = write_results(res.rows, out / "data", stem="runs")
     analyses = analyse_all(res.rows)
+    from research.eco import eco_runs
+
+    analyses["eco"] = eco_runs(quick)  # issue #14: CO2 saved by the eco velocity
     figures = make_figures(analyses, fig_dir)
     meta = {
         "quick": quick, "n_runs": len(res.rows), "n_failed": len(res.failures), "where": res.where,

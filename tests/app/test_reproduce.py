@@ -42,6 +42,10 @@ def test_report_has_every_study_beside_the_thesis(quick_run):
     for thesis_number in ("164.0", "154.0", "152.0", "148.0", "146.0"):
         assert thesis_number in text
     assert "Against the thesis" in text
+    # the eco-driving section (issue #14): both routes, the three slacks, the literature beside them
+    eco = text.split("## Eco-driving", 1)[1].split("## How to rerun", 1)[0]
+    assert "315 North" in eco and "Portland Council Crest" in eco and "Barkenbus" in eco
+    assert all(f"| {s} % |" in eco for s in ("0", "5", "10"))
     for name in FIGURES:
         assert f"figures/{name}.png" in text
     assert (quick_run / "data" / "runs.csv").stat().st_size > 1000
