@@ -313,3 +313,22 @@ def test_retention_setting_deletes_old_plans_at_start(tmp_path):
     with _app(tmp_path, plan_retention_days=1) as c:
         assert c.get(f"/v1/plans/{old}").status_code == 404
         assert c.get(f"/v1/plans/{recent}").status_code == 200
+
+
+def test_list_plans_keyset_pages_and_region(store):
+    """Newest first, no plan on two pages, the region filter and the trip's numbers read by the
+    database's own JSON functions (SQLite json_extract, PostgreSQL jsonb)."""
+    for i in range(5):
+        region = "portland" if i % 2 else "columbus"
+        store.save_plan(f"p{i}", {"region": region}, {"trip": {"distance_m": 1000.5 + i, "duration_s": 60.0 * i}})
+    seen, before = [], None
+    while True:
+        page = store.list_plans(2, before)
+        if not page:
+            break
+        seen += page
+        before = (page[-1]["created_at"], page[-1]["id"])
+    assert [p["id"] for p in seen] == ["p4", "p3", "p2", "p1", "p0"]
+    assert [p["distance_m"] for p in seen] == [1004.5, 1003.5, 1002.5, 1001.5, 1000.5]
+    assert [p["id"] for p in store.list_plans(10, region="portland")] == ["p3", "p1"]
+    assert store.list_plans(10, region="andorra") == []
