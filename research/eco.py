@@ -27,7 +27,7 @@ def eco_runs(quick: bool = False) -> list[dict[str, Any]]:
     for label, region, o, d, via, rt in routes:
         for slack in SLACKS:
             p = plan(o, d, PlanOptions(region=region, via=via, round_trips=rt, strategies=strategies,
-                                       eco_time_slack=slack))
+                                       eco_time_slack=slack)).to_dict()
             eco = p["eco"]
             for name in strategies:
                 pred, on_eco = p["strategies"][name], eco["strategies"][name]

@@ -64,7 +64,7 @@ def reproduce(out_dir: str | Path, *, quick: bool = False, scheduler: str | None
                      label="reproduce")
     report_failures(res)
     data_paths = write_results(res.rows, out / "data", stem="runs")
-    analyses = analyse_all(res.rows)
+    analyses: dict[str, Any] = dict(analyse_all(res.rows))
     from research.eco import eco_runs
 
     analyses["eco"] = eco_runs(quick)  # issue #14: CO2 saved by the eco velocity
