@@ -172,8 +172,8 @@ def road_coverage(region: Region, max_snap_m: float | None = None) -> dict:
     80 x 80 grid over the road bounds lying within the snap distance of a road (cached).
 
     ``bounds_deg`` is a rectangle around the roads; in a valley region (Andorra) most of it
-    is mountainside. Distances are to the snapping index's samples along the roads (within
-    half a sample spacing, a few metres, of the exact distance to the road).
+    is mountainside. Distances are exact distances to the nearest connected road
+    (:meth:`gis.snapping.Snapper.query`).
     """
     from gis.routing import MAX_SNAP_M, snapper
 
@@ -185,8 +185,9 @@ def road_coverage(region: Region, max_snap_m: float | None = None) -> dict:
         lo0, la0, lo1, la1 = region.bounds_deg
         lon, lat = np.meshgrid(np.linspace(lo0, lo1, COVERAGE_GRID), np.linspace(la0, la1, COVERAGE_GRID))
         sn = snapper(region)
-        x, y = sn.proj.forward(lon.ravel(), lat.ravel())
-        d, _ = sn.tree.query(np.column_stack([x, y]))
+        near = [sn.query(float(la), float(lo), max_m=snap_m).any_class
+                for lo, la in zip(lon.ravel(), lat.ravel(), strict=True)]
+        d = np.array([np.inf if c is None else c.distance_m for c in near])
         region._cache[key] = {"max_snap_m": snap_m, "bbox_share": round(float(np.mean(d <= snap_m)), 4)}
     return dict(region._cache[key])
 
