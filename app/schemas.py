@@ -84,8 +84,9 @@ def _strategy_option_fields() -> dict[str, Any]:
         if f.type is float:
             kw["allow_inf_nan"] = False
         annotation: Any = f.field.annotation
-        # strict JSON types: "2" or true is not a number here
-        out[name] = (Annotated[annotation, StrictType()] | None, Field(None, **kw))
+        if annotation in (float, int, bool, str):  # strict JSON types: "2" or true is not a number here
+            annotation = Annotated[annotation, StrictType()]
+        out[name] = (annotation | None, Field(None, **kw))
     return out
 
 

@@ -51,7 +51,7 @@ from gis.errors import (
     SameEndpointsError,
     SnapDistanceError,
 )
-from gis.geodesy import polyline_cumulative_m
+from gis.geodesy import distance_m, polyline_cumulative_m
 from gis.graph import HIGHWAY_CLASSES, RoadGraph
 from gis.snapping import Snap, Snapper
 
@@ -63,6 +63,7 @@ SNAP_PREVENTION: tuple[str, ...] = ("motorway", "motorway_link")
 FRAGMENT_MARGIN_M = 50.0
 FRAGMENT_SNAP_M = 100.0
 NODE_SNAP_M = 1e-3
+SAME_PLACE_M = 1.0  # snapped origin and destination closer than this [m]: no trip to plan
 COSTS = ("distance", "time")
 #: Largest ``max_snap_m`` accepted [m].
 MAX_SNAP_LIMIT_M = 5000.0
@@ -452,11 +453,12 @@ def route(region, origin_latlon, dest_latlon, cost: str = "distance",
     o_node, src = _endpoint(region, o, origin=True)
     d_node, dst = _endpoint(region, d, origin=False)
     same_edge = o.edge == d.edge and abs(o.fraction - d.fraction) * g.edge_length_m[o.edge] <= NODE_SNAP_M
-    if (o_node >= 0 and o_node == d_node) or same_edge:
+    apart_m = float(distance_m(o.lon_deg, o.lat_deg, d.lon_deg, d.lat_deg))
+    if (o_node >= 0 and o_node == d_node) or same_edge or apart_m < SAME_PLACE_M:
         raise SameEndpointsError(
-            f"origin ({origin_latlon[0]}, {origin_latlon[1]}) and destination "
-            f"({dest_latlon[0]}, {dest_latlon[1]}) snap to the same point of region "
-            f"{region.name!r} ({o.lat_deg:.6f}, {o.lon_deg:.6f}); give two different places")
+            f"the origin ({origin_latlon[0]}, {origin_latlon[1]}) and the destination ({dest_latlon[0]}, "
+            f"{dest_latlon[1]}) are the same place on the road of region {region.name!r} ({apart_m:.1f} m "
+            "apart once on the road), so there is no trip to plan: choose a destination somewhere else")
     var = metric.edge_cost
     se = g.state_edge
     best_cost, best_pieces = np.inf, None

@@ -97,7 +97,7 @@ def test_same_origin_and_destination_is_a_clear_error(capsys, columbus):
     assert main(["route", "--region", "columbus", "--from", "39.9981,-83.0400",
                  "--to", "39.9981,-83.0400"]) == 2
     err = capsys.readouterr().err
-    assert "snap to the same point" in err and "give two different places" in err
+    assert "are the same place" in err and "choose a destination somewhere else" in err
 
 
 def test_route_by_co2(capsys, columbus):
