@@ -115,7 +115,7 @@ def derived_co2_basis(plan: dict[str, Any]) -> str | None:
     if fuel is not None:
         parts.append(f"fuel {fuel / 1000:.2f} kg CO2 per gallon burned")
     if grid is not None:
-        parts.append(f"grid {grid:.0f} g CO2 per kWh drawn at the wall to recharge what the trip used")
+        parts.append(f"grid {grid:.0f} g CO2 per kWh that the grid term prices")
     return ("CO2 counts " + " and ".join(parts) + " (thesis 3.3).") if parts else None
 
 
@@ -132,7 +132,8 @@ def report_context(plan_id: str, created_at: float, plan: dict[str, Any], svgs: 
         "rows": _rows(plan, u), "best": best, "figures": figures, "soc_ref_text": SOC_REF_TEXT,
         "other_units": "us" if u.system == "si" else "si",
         "no_dem": plan["elevation"].get("grade_source", "none") == "none",
-        "co2_basis": plan.get("co2_basis") or derived_co2_basis(plan), "charge_depletion": plan.get("charge_depletion"),
+        "co2_basis": " ".join(t for t in ((plan.get("co2") or {}).get("caption"), derived_co2_basis(plan)) if t)
+        or plan.get("co2_basis"), "charge_depletion": plan.get("charge_depletion"),
         "base": f"/v1/plans/{plan_id}",
     }
 

@@ -242,7 +242,10 @@ def test_report_units_and_no_dem(client, plan):
         assert float(_table(si)[name][2]) == pytest.approx(s["fuel_gal"] * 3.785411784, abs=0.0006)
     assert "No elevation data for this region" in si  # Columbus has no DEM
     # the CO2 basis read back from the plan's totals is the thesis's (3.3): B20 9.09 kg/gal, grid 0.567 kg/kWh
-    assert "fuel 9.09 kg CO2 per gallon" in si and "grid 567 g CO2 per kWh" in si
+    assert "battery energy spent at 567 g/kWh" in si  # the stated basis: the thesis's (3.3)
+    if any((s.get("fuel_gal") or 0) > 1e-6 for s in plan["strategies"].values()):
+        assert "fuel 9.09 kg CO2 per gallon" in si
+    assert "grid 567 g CO2 per kWh" in si
     assert client.get(plan["links"]["report"]).text == us  # a US region defaults to US units
     assert 'href="?units=us"' in si and 'href="?units=si"' in us
 

@@ -52,8 +52,9 @@ def profiles(draw) -> DriveCycle:
 
 @st.composite
 def soc_windows(draw) -> tuple[float, float]:
-    """(soc_init, soc_min) with soc_min < soc_init <= the vehicle's soc_max."""
-    soc_min = draw(st.floats(0.15, 0.6))
+    """(soc_init, soc_min) with the vehicle's soc_min <= soc_min < soc_init <= its soc_max
+    (simcore.problem.soc_window refuses a window deeper than the battery's)."""
+    soc_min = draw(st.floats(VEHICLE.soc_min, 0.6))
     soc_init = draw(st.floats(soc_min + 0.005, VEHICLE.soc_max))
     return soc_init, soc_min
 
