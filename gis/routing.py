@@ -452,9 +452,12 @@ def route(region, origin_latlon, dest_latlon, cost: str = "distance",
                    label="destination", snap_prevention=snap_prevention)
     o_node, src = _endpoint(region, o, origin=True)
     d_node, dst = _endpoint(region, d, origin=False)
-    same_edge = o.edge == d.edge and abs(o.fraction - d.fraction) * g.edge_length_m[o.edge] <= NODE_SNAP_M
+    # the same place: the same node, or one point of one road (an edge or its twin) within
+    # SAME_PLACE_M; points close together on two different roads may still need a route
+    # (a forbidden turn between them, a one-way pair)
     apart_m = float(distance_m(o.lon_deg, o.lat_deg, d.lon_deg, d.lat_deg))
-    if (o_node >= 0 and o_node == d_node) or same_edge or apart_m < SAME_PLACE_M:
+    same_road = o.edge == d.edge or int(g.edge_twin[o.edge]) == d.edge
+    if (o_node >= 0 and o_node == d_node) or (same_road and apart_m < SAME_PLACE_M):
         raise SameEndpointsError(
             f"the origin ({origin_latlon[0]}, {origin_latlon[1]}) and the destination ({dest_latlon[0]}, "
             f"{dest_latlon[1]}) are the same place on the road of region {region.name!r} ({apart_m:.1f} m "
