@@ -4,11 +4,12 @@ the latency of progress updates against a live loopback server.
 
 * **Eco DP**: :func:`simcore.eco_velocity.eco_velocity` with the trip's charge-depletion
   factor and a budget of the predicted time x 1.05, warm (JIT compiled, candidate hulls of the
-  vehicle cached); the one-off hull build of a new process is reported beside it.
-* **Resolution**: CO2 of A-ECMS on the eco profile (the number a plan reports) and the DP's own
-  estimate at the default grid (20 m, 2.5 J/kg) against 4x finer distance, 4x finer kinetic
-  energy, and both, on one round trip of 315 North (the both-finer grid of the 40 mi trip
-  would need ~1 GB of transition tables).
+  vehicle cached), in the default tube against the whole grid at the same steps (same run,
+  ratio); the one-off hull build of a new process is reported beside it.
+* **Resolution**: CO2 on the eco profile (the DP's own estimate, the DP power split and
+  A-ECMS replayed on it) at the default grid (10 m, 1.25 J/kg, tube) against the whole grid,
+  a grid 4x finer in both steps (tube and whole), the old default (20 m, 2.5 J/kg) and 5 m /
+  0.625 J/kg, on one round trip of 315 North; default against 4x finer on the 43.6 mi trip.
 * **Progress**: ``phev-planner serve`` on a free port with a throw-away store; one plan of
   315 North x 7 round trips (43.6 mi) with the eco velocity; then ``POST
   /v1/plans/{id}/progress`` at 60 positions along the trip (distance or lat/lon in turn), one
@@ -60,33 +61,6 @@ def _trip(round_trips):
     return prof, cycle_from_profile(prof, opts, "315"), vehicle
 
 
-def _bisection_search(solve, budget_s, free, fast, *, price_tolerance, price_guess, **_):
-    """The time-price search before this change (for the same-run baseline): bisection to
-    ``price_tolerance`` with no other stop, and one more solve for the fastest profile."""
-    from simcore.eco_velocity import MIN_TIME_PRICE_G_PER_S
-
-    solve(MIN_TIME_PRICE_G_PER_S)  # the old code solved the fastest profile separately
-    lo_mu, hi_mu, hi_sol = 0.0, 0.5, None
-    while hi_sol is None and hi_mu < MIN_TIME_PRICE_G_PER_S:
-        cand = solve(hi_mu)
-        if cand[1] <= budget_s:
-            hi_sol = cand
-            break
-        lo_mu, hi_mu = hi_mu, hi_mu * 4.0
-    if hi_sol is None:
-        hi_mu, hi_sol = MIN_TIME_PRICE_G_PER_S, fast
-    for _ in range(40):
-        if hi_mu - lo_mu <= price_tolerance * hi_mu:
-            break
-        mid = 0.5 * (lo_mu + hi_mu)
-        cand = solve(mid)
-        if cand[1] <= budget_s:
-            hi_mu, hi_sol = mid, cand
-        else:
-            lo_mu = mid
-    return hi_mu, hi_sol
-
-
 def _timed(fn, repeats):
     times, res = [], None
     for _ in range(repeats + 1):
@@ -128,14 +102,26 @@ def eco_dp_times(repeats: int) -> dict[str, object]:
                     road, veh, equivalence_factor=s, time_budget_s=budget, if_infeasible="fastest"
                 )
 
+            def run_whole(road=road, s=s, veh=veh, budget=budget):
+                return E.eco_velocity(
+                    road,
+                    veh,
+                    equivalence_factor=s,
+                    time_budget_s=budget,
+                    if_infeasible="fastest",
+                    tube_j_per_kg=None,
+                )
+
             median, res = _timed(run, repeats)
-            new_search = E._price_search
-            E._price_search = _bisection_search  # type: ignore[assignment]
-            try:
-                base, res_b = _timed(run, repeats)
-            finally:
-                E._price_search = new_search
-            extra = {"baseline_s": base, "baseline_solves": res_b.solves}
+            base, res_b = _timed(run_whole, repeats)
+            extra = {
+                "baseline_s": base,
+                "baseline_solves": res_b.solves,
+                "baseline_cells": res_b.options["cells"],
+                "cells": res.options["cells"],
+                "co2_model_g": res.co2_model_g,
+                "baseline_co2_model_g": res_b.co2_model_g,
+            }
         else:
 
             def run_ref(prof=prof, veh=veh, s=s, budget=budget, pr=pr, rt=rt):
@@ -166,33 +152,31 @@ def eco_dp_times(repeats: int) -> dict[str, object]:
     return out
 
 
-def resolution() -> list[dict[str, object]]:
+RESOLUTION_GRIDS = (  # (distance step [m], kinetic-energy step [J/kg], tube?)
+    (10.0, 1.25, True),  # the default
+    (10.0, 1.25, False),
+    (2.5, 0.3125, True),  # 4x finer in both steps
+    (2.5, 0.3125, False),
+    (20.0, 2.5, False),  # the default before the tube
+    (5.0, 0.625, False),
+)
+
+
+def resolution(round_trips: int, grids=RESOLUTION_GRIDS) -> list[dict[str, object]]:
+    """CO2 on the eco profile at each grid: the DP's own estimate, the DP power split and
+    A-ECMS replayed on it at 1 Hz (the numbers a plan reports)."""
     from app.services.eco import trip_eco_road
-    from app.services.planner import road_arguments
     from simcore import eco_velocity as E
     from simcore.problem import TripProblem
     from simcore.replan import charge_depletion_factor
     from simcore.strategies import get_strategy
 
-    prof, cycle, veh = _trip(1)
+    prof, cycle, veh = _trip(round_trips)
     s = charge_depletion_factor(TripProblem.create(cycle, veh)).equivalence_factor
     budget = cycle.duration_s * 1.05
     rows = []
-    for ds, de in (
-        (20.0, 2.5),
-        (5.0, 2.5),
-        (20.0, 0.625),
-        (5.0, 0.625),
-        (10.0, 1.25),
-        (2.5, 0.3125),
-    ):
-        from simcore.eco_velocity import eco_road
-
-        road = eco_road(
-            **road_arguments(prof),
-            distance_step_m=ds,
-        ).round_trip()
-        assert trip_eco_road  # same road as the planner's, at another spacing
+    for ds, de, tube in grids:
+        road = trip_eco_road(prof, "typical", None, round_trips, ds)
         t = time.perf_counter()
         res = E.eco_velocity(
             road,
@@ -201,21 +185,49 @@ def resolution() -> list[dict[str, object]]:
             time_budget_s=budget,
             kinetic_step_j_per_kg=de,
             if_infeasible="fastest",
+            tube_j_per_kg=E.TUBE_J_PER_KG if tube else None,
         )
         dt = time.perf_counter() - t
-        co2 = get_strategy("aecms").solve(TripProblem.create(res.cycle, veh)).co2.co2_g
+        pr = TripProblem.create(res.cycle, veh)
         rows.append(
             {
                 "ds": ds,
                 "de": de,
-                "co2_aecms_g": co2,
+                "tube": tube,
+                "co2_aecms_g": get_strategy("aecms").solve(pr).co2.co2_g,
+                "co2_dp_g": get_strategy("dp").solve(pr).co2.co2_g,
                 "co2_model_g": res.co2_model_g,
                 "time_s": dt,
                 "trip_s": res.trip_time_s,
                 "met": res.time_budget_met,
+                "cells": res.options["cells"],
+                "binding": res.options.get("tube_binding", False),
             }
         )
     return rows
+
+
+def resolution_lines(title: str, rows: list[dict[str, object]]) -> list[str]:
+    base = rows[0]
+
+    def rel(r, k):
+        return f"{100 * (r[k] / base[k] - 1):+.2f} %"
+
+    lines = [
+        title,
+        "",
+        "| distance step | kinetic-energy step | solved in | DP model CO2 | vs default | DP split on it | vs default "
+        "| A-ECMS on it | vs default | trip time | cells | DP time |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        where = ("tube" + (" (binding)" if r["binding"] else "")) if r["tube"] else "whole grid"
+        lines.append(
+            f"| {r['ds']:g} m | {r['de']:g} J/kg | {where} | {r['co2_model_g']:.1f} g | {rel(r, 'co2_model_g')} "
+            f"| {r['co2_dp_g']:.1f} g | {rel(r, 'co2_dp_g')} | {r['co2_aecms_g']:.1f} g | {rel(r, 'co2_aecms_g')} "
+            f"| {r['trip_s']:.0f} s | {r['cells'] / 1e6:.1f} M | {r['time_s']:.2f} s |"
+        )
+    return lines
 
 
 def free_port() -> int:
@@ -332,12 +344,14 @@ def main() -> int:
     ap.add_argument("--updates", type=int, default=60)
     ap.add_argument("--no-write", action="store_true")
     args = ap.parse_args()
+    from simcore.eco_velocity import TUBE_J_PER_KG as TUBE
+
     load0 = os.getloadavg()[0]
     eco = eco_dp_times(args.repeats)
-    res = resolution()
+    res_1 = resolution(1)
+    res_40 = resolution(ROUND_TRIPS_40MI, [g for g in RESOLUTION_GRIDS if g[2]])
     prog = progress_latency(args.updates)
     load1 = os.getloadavg()[0]
-    base = res[0]
     start, end = markers("eco")
     lines = [
         start,
@@ -355,11 +369,17 @@ def main() -> int:
             target = "<= 100 ms" if r["km"] < 10 else ("<= 1 s" if r["km"] > 60 else "")
             if "baseline_s" in r:
                 note = (
-                    f"; bisection as before: {r['baseline_solves']} solves, "
-                    f"{1000 * r['baseline_s']:.0f} ms (ratio {r['median_s'] / r['baseline_s']:.2f})"
+                    f" ({r['cells'] / 1e6:.1f} M cells); whole grid: {r['baseline_solves']} solves, "
+                    f"{r['baseline_cells'] / 1e6:.1f} M cells, {1000 * r['baseline_s']:.0f} ms "
+                    f"(ratio {r['median_s'] / r['baseline_s']:.2f}), DP CO2 "
+                    f"{100 * (r['co2_model_g'] / r['baseline_co2_model_g'] - 1):+.3f} % tube vs whole"
                 )
             else:
-                note = f"; grid refined x{r['refined']} (default grid: budget out of reach)"
+                note = (
+                    f"; grid refined x{r['refined']} (default grid: budget out of reach)"
+                    if r["refined"] > 1
+                    else "; the default grid meets the predicted time"
+                )
             lines.append(
                 f"| {label} | {r['km']:.1f} km | {r['nodes']} x {r['states']} | {r['solves']}{note} | "
                 f"{1000 * r['median_s']:.0f} ms | {target} |"
@@ -369,17 +389,18 @@ def main() -> int:
         f"One-off per process and vehicle: the candidate hulls of the cost surface, "
         f"{eco['hull_build_s']:.2f} s (cached; a new equivalence factor then costs ~1 ms).",
         "",
-        "Resolution (315 North, one round trip, same budget), A-ECMS on the eco profile:",
+        "Resolution: CO2 on the eco profile, 5 % slack, against the default grid (10 m, 1.25 J/kg, "
+        f"in a tube of +-{TUBE:g} J/kg around the 20 m / 2.5 J/kg profile). A-ECMS on a profile is "
+        "the number a plan reports, but its run (integral SOC feedback, starts) jumps by a few "
+        "tenths of a per cent between nearly equal profiles; the DP power split on the same "
+        "profile is the smooth measure of the profile itself.",
         "",
-        "| distance step | kinetic-energy step | CO2 A-ECMS | vs default | DP model CO2 | trip time | DP time |",
-        "|---|---|---|---|---|---|---|",
     ]
-    for r in res:
-        lines.append(
-            f"| {r['ds']:g} m | {r['de']:g} J/kg | {r['co2_aecms_g']:.1f} g | "
-            f"{100 * (r['co2_aecms_g'] / base['co2_aecms_g'] - 1):+.2f} % | {r['co2_model_g']:.1f} g | "
-            f"{r['trip_s']:.0f} s | {r['time_s']:.2f} s |"
-        )
+    lines += resolution_lines(
+        f"315 North x {ROUND_TRIPS_40MI} round trips ({res_40[0]['trip_s'] / 60:.0f} min):", res_40
+    )
+    lines += [""]
+    lines += resolution_lines("315 North, one round trip:", res_1)
     lines += [
         "",
         f"Progress updates, live loopback server, plan of {prog['trip_mi']:.1f} mi with eco velocity: "

@@ -199,6 +199,7 @@ def _lookup(
 def transition_costs(
     ds: np.ndarray,
     grade: np.ndarray,
+    n_state_min: np.ndarray,
     n_state_max: np.ndarray,
     zero: np.ndarray,
     inner_ptr: np.ndarray,
@@ -226,30 +227,35 @@ def transition_costs(
     """CO2 [g] of every admissible transition of every segment, and its first target state.
 
     Segment ``i`` (node ``i`` to ``i+1``, length ``ds[i]``, mean grade ``grade[i]``) from
-    state ``a`` (specific kinetic energy ``a * de``) to state ``b = lo[i, a] + t``,
-    ``t < cnt[i, a]``: constant acceleration ``(e_b - e_a) / ds`` within
-    ``[-decel, a_max(v_b)]``, ``b <= n_state_max[i + 1]``, ``b = 0`` exactly at zero nodes and
-    ``b >= 1`` elsewhere, and every limit inside the segment,
-    ``(1 - f) e_a + f e_b <= e_cap`` for the fractions ``inner_frac[inner_ptr[i]:inner_ptr[i+1]]``
-    (``e = v^2/2`` is linear in distance at constant acceleration). ``cost[i, a, t]`` is the stage CO2 at the segment's time-mean speed
+    state ``a`` (specific kinetic energy ``a * de``) to state ``b = lo[i, a - a_min_i] + t``,
+    ``t < cnt[i, a - a_min_i]`` (``a_min_i = n_state_min[i]``: the tables hold only each node's
+    band of states ``n_state_min..n_state_max``, the whole grid when the minimum is 0):
+    constant acceleration ``(e_b - e_a) / ds`` within ``[-decel, a_max(v_b)]``, ``b`` within
+    node ``i + 1``'s band, ``b = 0`` exactly at zero nodes and ``b >= 1`` elsewhere, and every
+    limit inside the segment, ``(1 - f) e_a + f e_b <= e_cap`` for the fractions
+    ``inner_frac[inner_ptr[i]:inner_ptr[i+1]]`` (``e = v^2/2`` is linear in distance at constant
+    acceleration). ``cost[i, a - a_min_i, t]`` is the stage CO2 at the segment's time-mean speed
     and wheel power (inf where the powertrain cannot give it).
     """
     n_seg = ds.shape[0]
     m = n_state_max.max() + 1
+    width = (n_state_max[:n_seg] - n_state_min[:n_seg]).max() + 1  # the sources' bands
     v_of = np.sqrt(2.0 * de * np.arange(m))  # speed of each state (no sqrt in the inner loop)
-    cost = np.full((n_seg, m, t_max), np.inf, dtype=np.float32)
-    lo = np.zeros((n_seg, m), dtype=np.int32)
-    cnt = np.zeros((n_seg, m), dtype=np.int32)
+    cost = np.full((n_seg, width, t_max), np.inf, dtype=np.float32)
+    lo = np.zeros((n_seg, width), dtype=np.int32)
+    cnt = np.zeros((n_seg, width), dtype=np.int32)
     for i in range(n_seg):
         d = ds[i]
         th = math.atan(grade[i])
         f_grade = mass * g * math.sin(th)
         n_cos = mass * g * math.cos(th)
-        for a in range(n_state_max[i] + 1):
+        a_min = n_state_min[i]
+        for a in range(a_min, n_state_max[i] + 1):
             if a == 0 and not zero[i]:
                 continue
             if a > 0 and zero[i]:
                 break
+            ia = a - a_min
             e_a = a * de
             va = math.sqrt(2.0 * e_a)
             b_lo, b_hi = _target_range(
@@ -262,6 +268,7 @@ def transition_costs(
                 a_floor,
                 decel,
                 bool(zero[i + 1]),
+                int(n_state_min[i + 1]),
                 int(n_state_max[i + 1]),
                 inner_frac,
                 inner_cap_e,
@@ -272,8 +279,8 @@ def transition_costs(
                 continue
             if b_hi - b_lo + 1 > t_max:
                 b_hi = b_lo + t_max - 1
-            lo[i, a] = b_lo
-            cnt[i, a] = b_hi - b_lo + 1
+            lo[i, ia] = b_lo
+            cnt[i, ia] = b_hi - b_lo + 1
             for b in range(b_lo, b_hi + 1):
                 vb = v_of[b]
                 vm = 0.5 * (va + vb)
@@ -281,7 +288,7 @@ def transition_costs(
                 acc = (b - a) * de / d
                 force = (cr0 + crv * vm) * n_cos + k_aero * vm * vm + mass * acc + f_grade
                 r = _lookup(rate, pmax, v0, dv, p0, dp, vm, force * vm)
-                cost[i, a, b - b_lo] = r * co2_per_g * dt
+                cost[i, ia, b - b_lo] = r * co2_per_g * dt
     return cost, lo, cnt
 
 
@@ -296,6 +303,7 @@ def _target_range(
     a_floor: float,
     decel: float,
     zero_next: bool,
+    n_min_next: int,
     n_max_next: int,
     inner_frac: np.ndarray,
     inner_cap_e: np.ndarray,
@@ -308,8 +316,9 @@ def _target_range(
     at the segment's end speed (as :func:`simcore.velocity.passes.forward_pass`:
     :math:`v^2 = v_a^2 + 2 (a_0 - b v) d`, not below the ``a_floor`` line), below by the
     deceleration limit :math:`e_b \ge e_a - a_{dec} d`, to 0 at a stop node (else at least
-    state 1 and the node's largest state), and by the speed caps inside the segment (``q0:q1``): a
-    cap at fraction ``f`` of its length holds :math:`(1 - f) e_a + f e_b \le e_{cap}`.
+    state 1 and the next node's band ``n_min_next..n_max_next``), and by the speed caps inside
+    the segment (``q0:q1``): a cap at fraction ``f`` of its length holds
+    :math:`(1 - f) e_a + f e_b \le e_{cap}`.
     """
     # the acceleration law at the segment's end speed (as simcore.velocity's forward pass)
     v_lin = -slope * d + math.sqrt(slope * slope * d * d + va * va + 2.0 * a0 * d)
@@ -324,6 +333,8 @@ def _target_range(
             return 1, 0
         b_hi = 0
     else:
+        if b_lo < n_min_next:
+            b_lo = n_min_next
         if b_lo < 1:
             b_lo = 1
         if b_hi > n_max_next:
@@ -345,6 +356,7 @@ def backward(
     cost: np.ndarray,
     lo: np.ndarray,
     cnt: np.ndarray,
+    n_state_min: np.ndarray,
     ds: np.ndarray,
     v_state: np.ndarray,
     mu: float,
@@ -356,15 +368,16 @@ def backward(
     Returns the cost-to-go of every state at node 0 to ``end_state`` at the last node
     (0: standstill) and the policy (``start_state`` is kept for the call's symmetry).
 
-    ``pol[i, a]`` is the transition index ``t`` chosen from state ``a`` at node ``i``
-    (-1: no admissible continuation).
+    ``pol[i, a - n_state_min[i]]`` is the transition index ``t`` chosen from state ``a`` at
+    node ``i`` (-1: no admissible continuation); the cost-to-go is inf outside each node's band.
     """
     n_seg = cost.shape[0]
-    m = cost.shape[1]
+    width = cost.shape[1]
+    m = v_state.shape[0]
     j_next = np.full(m, np.inf)
     j_next[end_state] = 0.0
-    j_cur = np.empty(m)
-    pol = np.full((n_seg, m), -1, dtype=np.int16)
+    j_cur = np.full(m, np.inf)
+    pol = np.full((n_seg, width), -1, dtype=np.int16)
     # 1 / (v_a + v_b) once per state pair (the stage time is 2 d / (v_a + v_b)): no division in
     # the inner loop
     inv_sum = np.empty((m, m))
@@ -374,21 +387,28 @@ def backward(
             inv_sum[a, b] = 1.0 / s if s > 0.0 else np.inf
     for i in range(n_seg - 1, -1, -1):
         mu2d = mu * 2.0 * ds[i]
-        for a in range(m):
+        a_min = n_state_min[i]
+        if i + 2 == n_seg:  # j_cur still holds the last node's values: clear them
+            j_cur[:] = np.inf
+        elif i + 2 < n_seg:  # ... or node i + 2's band
+            for a in range(n_state_min[i + 2], min(n_state_min[i + 2] + width, m)):
+                j_cur[a] = np.inf
+        for ia in range(min(width, m - a_min)):
+            a = a_min + ia
             best = np.inf
             bt = -1
-            b0 = lo[i, a]
-            for t in range(cnt[i, a]):
+            b0 = lo[i, ia]
+            for t in range(cnt[i, ia]):
                 b = b0 + t
                 jn = j_next[b]
                 if jn == np.inf:
                     continue
-                c = cost[i, a, t] + mu2d * inv_sum[a, b] + jn
+                c = cost[i, ia, t] + mu2d * inv_sum[a, b] + jn
                 if c < best:
                     best = c
                     bt = t
             j_cur[a] = best
-            pol[i, a] = bt
+            pol[i, ia] = bt
         j_next, j_cur = j_cur, j_next
     return j_next, pol
 
@@ -398,6 +418,7 @@ def forward(
     cost: np.ndarray,
     lo: np.ndarray,
     pol: np.ndarray,
+    n_state_min: np.ndarray,
     ds: np.ndarray,
     v_state: np.ndarray,
     start_state: int,
@@ -413,14 +434,19 @@ def forward(
     states[0] = a
     time_s = 0.0
     co2 = 0.0
+    width = pol.shape[1]
     for i in range(n_seg):
-        t = pol[i, a]
+        ia = a - n_state_min[i]
+        if ia < 0 or ia >= width:
+            states[i + 1 :] = -1
+            return states, math.inf, math.inf
+        t = pol[i, ia]
         if t < 0:
             states[i + 1 :] = -1
             return states, math.inf, math.inf
-        b = lo[i, a] + t
+        b = lo[i, ia] + t
         time_s += 2.0 * ds[i] / (v_state[a] + v_state[b])
-        co2 += cost[i, a, t]
+        co2 += cost[i, ia, t]
         states[i + 1] = b
         a = b
     return states, time_s, co2

@@ -41,7 +41,7 @@ battery energy, and with the factor of the trip's charge-depletion plan velocity
 price battery energy alike.
 
 Why a kinetic-energy grid: a uniform speed grid cannot accelerate at highway speed (a step of
-0.5 m/s at 25 m/s over 20 m needs 0.6 m/s², above the 0.25-0.4 m/s² the acceleration law
+0.5 m/s at 25 m/s over 10 m needs 1.25 m/s², far above the 0.25-0.4 m/s² the acceleration law
 allows there), while a step in :math:`e` is a fixed acceleration quantum
 ``kinetic_step_j_per_kg / distance_step_m`` at every speed.
 
@@ -55,6 +55,23 @@ does). A time state would multiply the work by the number of time cells (thousan
 a 40-minute trip). The price of this choice is the duality gap: on a discrete grid some budgets
 lie between two profiles, and the one returned then arrives a little early (the report gives
 both times). The budget is never overrun.
+
+Grid and tube: the default grid (10 m, 1.25 J/kg: the same 0.125 m/s² acceleration quantum as
+20 m / 2.5 J/kg, on half the segment length) is within 0.2-0.3 % CO2 of a grid 4x finer in both
+steps, where 20 m / 2.5 J/kg was 2.2-2.5 % above it: its segments launch more gently (the
+acceleration law holds at each segment's end speed) and its launch speeds round down to a
+coarser state, so it loses seconds at every stop that must be made up by driving faster
+elsewhere (resolution study in docs/benchmarks.md). The whole grid costs 4x the work of the old
+one; instead it is solved in a tube, as in iterative dynamic programming (R. Luus, Iterative
+Dynamic Programming, Chapman & Hall/CRC, 2000): first on the road coarsened x2 in both steps
+(:meth:`EcoRoad.coarsened`, itself solved the same way while its grid is large), then on the
+fine grid restricted to ``tube_j_per_kg`` of the coarse profile's :math:`v^2/2` at every node
+(the price search starting from the coarse price). A profile that touches the tube's edge
+where the grid goes on doubles the tube (up to :data:`TUBE_WIDENINGS` times) and the solve
+says so (``options["tube_binding"]``); a budget the tube cannot meet re-centres it on the
+coarse grid's fastest profile. On 315 North the tube finds the whole grid's profile (CO2
++0.00 %) with a tenth of its transition cells, 4x faster. ``min_time_s`` is the fastest
+profile the solve considered (in the tube: an upper bound of the grid's).
 
 Left out: other traffic (car following, queues), signal timing (a signal the predictor stops at
 is a stop here too, with its mean wait), jerk, and the SOC window (the equivalence factor prices
@@ -78,6 +95,7 @@ import time
 from collections import OrderedDict
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
+from functools import partial
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -104,12 +122,24 @@ __all__ = [
 ]
 
 #: Default distance step of the DP grid [m] (resolution study in docs/benchmarks.md).
-DISTANCE_STEP_M = 20.0
-#: Default step of the specific kinetic energy v^2/2 [J/kg]: 0.125 m/s^2 per 20 m step.
-KINETIC_STEP_J_PER_KG = 2.5
+DISTANCE_STEP_M = 10.0
+#: Default step of the specific kinetic energy v^2/2 [J/kg]: 0.125 m/s^2 per 10 m step.
+KINETIC_STEP_J_PER_KG = 1.25
 #: Steps of the cost surface H(v, P).
 SURFACE_SPEED_STEP_MPS = 0.5
 SURFACE_POWER_STEP_W = 1000.0
+#: Half-width of the tube [J/kg] around the twice-coarser grid's profile within which the
+#: default grid is solved (module Notes; tube against whole grid in docs/benchmarks.md).
+TUBE_J_PER_KG = 20.0
+#: Below this many transition cells the whole grid is solved (as fast as the tube, and exact).
+TUBE_MIN_CELLS = 3_000_000
+#: Times the tube may double when the profile touches its edge (or misses the budget inside it).
+TUBE_WIDENINGS = 2
+#: The coarse solve only centres the tube: its price search stops earlier.
+COARSE_PRICE_TOLERANCE = 1e-2
+COARSE_TIME_TOLERANCE_S = 5.0
+COARSE_COST_TOLERANCE = 5e-3
+COARSE_TUBE = True
 #: A time price so high that the solve is the minimum-time profile [g/s].
 MIN_TIME_PRICE_G_PER_S = 1e7
 
@@ -270,6 +300,61 @@ class EcoRoad:
             dwell_s=self.dwell_s[: k + 1].copy(),
             profile_distance_m=pd[keep],
             profile_grade=pg[keep],
+        )
+
+    def coarsened(self) -> EcoRoad:
+        """Return the road on a grid twice as coarse: every other node between stops dropped.
+
+        Stops, the ends, the only node between two stops and every other node counted from
+        the last stop stay; two segments
+        join into one. A dropped node's limit becomes a limit inside the joined segment (an
+        exact constraint, see the class docstring), the limits inside keep their positions,
+        and the grade is the length-weighted mean (the exact integral). The coarse grid's
+        constant-acceleration motions are those of the fine grid that keep one acceleration
+        over both halves (exactly where the halves are equal and the coarse kinetic-energy step
+        is twice the fine one: the middle node's energy is then on the fine grid), so a coarse
+        profile is, to within that rounding, one of the fine grid's (the first solve of the
+        tube search in :func:`eco_velocity`).
+        """
+        d = self.distance_m
+        n = d.size
+        idx = np.arange(n)
+        last_stop = np.maximum.accumulate(np.where(self.stop, idx, 0))
+        keep = self.stop | ((idx - last_stop) % 2 == 0)
+        keep[1:-1] |= self.stop[:-2] & self.stop[2:]  # the only node between two stops stays
+        keep[0] = keep[-1] = True
+        kept = np.flatnonzero(keep)
+        seg_of = np.searchsorted(kept, np.arange(n - 1), side="right") - 1
+        length = np.diff(d[kept])
+        grade = (
+            np.bincount(seg_of, weights=self.grade * np.diff(d), minlength=kept.size - 1) / length
+        )
+        fine_len = np.diff(d)
+        s_in = d[self.inner_segment] + self.inner_fraction * fine_len[self.inner_segment]
+        drop = np.flatnonzero(~keep)
+        pos = np.concatenate((s_in, d[drop]))
+        cap = np.concatenate((self.inner_cap_mps, self.node_cap_mps[drop]))
+        seg = np.concatenate((seg_of[self.inner_segment], seg_of[drop]))
+        fin = np.isfinite(cap)
+        pos, cap, seg = pos[fin], cap[fin], seg[fin]
+        frac = (pos - d[kept][seg]) / length[seg]
+        order = np.lexsort((frac, seg))
+        node_cap = self.node_cap_mps[kept]
+        seg_cap = np.minimum(node_cap[:-1], node_cap[1:])
+        if seg.size:
+            np.minimum.at(seg_cap, seg, cap)
+        return EcoRoad(
+            distance_m=d[kept].copy(),
+            speed_cap_mps=seg_cap,
+            node_cap_mps=node_cap.copy(),
+            inner_segment=seg[order].astype(np.int64),
+            inner_fraction=frac[order],
+            inner_cap_mps=cap[order],
+            grade=grade,
+            stop=self.stop[kept].copy(),
+            dwell_s=self.dwell_s[kept].copy(),
+            profile_distance_m=self.profile_distance_m,
+            profile_grade=self.profile_grade,
         )
 
     def tail(self, from_m: float, speed_mps: float = 0.0) -> tuple[EcoRoad, float]:
@@ -659,15 +744,17 @@ def cost_surface(
 class TransitionTables:
     """Everything one eco DP solve needs, for any time price (see :func:`transition_tables`)."""
 
-    cost: np.ndarray  # (N-1, M, T) float32 stage CO2 [g], inf where inadmissible
-    lo: np.ndarray  # (N-1, M) first target state of each (segment, state)
-    cnt: np.ndarray  # (N-1, M) number of target states
+    cost: np.ndarray  # (N-1, W, T) float32 stage CO2 [g], inf where inadmissible
+    lo: np.ndarray  # (N-1, W) first target state of each (segment, state - n_state_min)
+    cnt: np.ndarray  # (N-1, W) number of target states
     ds: np.ndarray  # (N-1,) segment lengths [m]
     v_state: np.ndarray  # (M,) speed of each state [m/s]
-    n_state_max: np.ndarray  # (N,) highest admissible state at each node
+    n_state_min: np.ndarray  # (N,) lowest state of each node's band (0: the whole grid)
+    n_state_max: np.ndarray  # (N,) highest admissible state at each node (in its band)
     de: float  # state step [J/kg]
     rate: np.ndarray  # the cost surface [g/s] and its power axis [W]
     p_axis: np.ndarray
+    grid_state_max: np.ndarray  # (N,) highest admissible state at each node on the whole grid
 
 
 def transition_tables(
@@ -680,10 +767,13 @@ def transition_tables(
     control_step_w: float = 1000.0,
     soc_min: float | None = None,
     soc_max: float | None = None,
+    state_band: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> TransitionTables:
     """Tabulate the admissible transitions of every segment and their CO2.
 
-    This is the part of a solve that does not depend on the time price.
+    This is the part of a solve that does not depend on the time price. ``state_band``
+    ``(lowest, highest)`` [state indices, (N,) each] limits each node to a band of states (a
+    tube); stops keep state 0 and the band is clipped to the node's limits.
     """
     p = _full_limit_driver(driver)
     de = float(kinetic_step_j_per_kg)
@@ -706,6 +796,15 @@ def transition_tables(
             f"the speed cap at {road.distance_m[k]:.0f} m is below the first speed "
             f"state ({math.sqrt(2 * de):.2f} m/s); use a finer kinetic_step_j_per_kg"
         )
+    grid_state_max = n_state_max.copy()
+    n_state_min = np.zeros_like(n_state_max)
+    if state_band is not None:
+        band_lo = np.asarray(state_band[0], dtype=np.int64)
+        band_hi = np.asarray(state_band[1], dtype=np.int64)
+        if band_lo.shape != n_state_max.shape or band_hi.shape != n_state_max.shape:
+            raise EcoVelocityError("state_band needs one (lowest, highest) pair per node")
+        n_state_max = np.where(road.stop, 0, np.clip(band_hi, 1, n_state_max))
+        n_state_min = np.where(road.stop, 0, np.clip(band_lo, 1, n_state_max))
     v_state = np.sqrt(2.0 * de * np.arange(int(n_state_max.max()) + 1))
     t_max = int(math.ceil((p.accel_max_mps2 + p.decel_mps2) * float(ds.max()) / de)) + 2
     g = GRAVITY_MPS2
@@ -728,6 +827,7 @@ def transition_tables(
     cost, lo, cnt = K.transition_costs(
         ds,
         road.grade,
+        n_state_min,
         n_state_max,
         road.stop,
         inner_ptr,
@@ -758,10 +858,12 @@ def transition_tables(
         cnt=cnt,
         ds=ds,
         v_state=v_state,
+        n_state_min=n_state_min,
         n_state_max=n_state_max,
         de=de,
         rate=rate,
         p_axis=p_axis,
+        grid_state_max=grid_state_max,
     )
 
 
@@ -786,6 +888,8 @@ def eco_velocity(
     price_guess: float | None = None,
     time_tolerance_s: float = 0.5,
     cost_tolerance: float = 5e-4,
+    tube_j_per_kg: float | None = TUBE_J_PER_KG,
+    tube_centre: tuple[Any, Any] | None = None,
     name: str = "eco",
 ) -> EcoVelocity:
     """Return the CO2-optimal velocity on ``road`` within ``time_budget_s`` (see module docstring).
@@ -844,7 +948,12 @@ def eco_velocity(
     t0 = time.perf_counter()
     if not (equivalence_factor >= 0 and math.isfinite(equivalence_factor)):
         raise EcoVelocityError(f"equivalence_factor must be >= 0, got {equivalence_factor}")
-    tab = transition_tables(
+    if if_infeasible not in ("raise", "fastest"):
+        raise EcoVelocityError(f"if_infeasible must be 'raise' or 'fastest', got {if_infeasible!r}")
+    if tube_j_per_kg is not None and not (tube_j_per_kg > 0 and math.isfinite(tube_j_per_kg)):
+        raise EcoVelocityError(f"tube_j_per_kg must be > 0 or None, got {tube_j_per_kg}")
+    tables = partial(
+        transition_tables,
         road,
         vehicle,
         equivalence_factor=equivalence_factor,
@@ -854,23 +963,142 @@ def eco_velocity(
         soc_min=soc_min,
         soc_max=soc_max,
     )
-    cost, lo, cnt, ds, v_state = tab.cost, tab.lo, tab.cnt, tab.ds, tab.v_state
-    de = tab.de
+    search = partial(
+        _solve_grid,
+        road=road,
+        time_budget_s=time_budget_s,
+        if_infeasible=if_infeasible,
+        start_speed_mps=start_speed_mps,
+        end_speed_mps=end_speed_mps,
+        price_tolerance=price_tolerance,
+        time_tolerance_s=time_tolerance_s,
+        cost_tolerance=cost_tolerance,
+    )
+    tube: dict[str, Any]
+    if tube_j_per_kg is None or _grid_cells(road, driver, kinetic_step_j_per_kg) <= TUBE_MIN_CELLS:
+        tab, tube = tables(), {}
+        sol = search(tab, price_guess=price_guess)
+    else:
+        coarse = partial(
+            _coarse_solution,
+            road,
+            vehicle,
+            tube_j_per_kg=tube_j_per_kg if COARSE_TUBE else None,
+            equivalence_factor=equivalence_factor,
+            driver=driver,
+            kinetic_step_j_per_kg=kinetic_step_j_per_kg,
+            control_step_w=control_step_w,
+            soc_min=soc_min,
+            soc_max=soc_max,
+            start_speed_mps=start_speed_mps,
+            end_speed_mps=end_speed_mps,
+        )
+        tab, sol, tube = _solve_in_tube(
+            road,
+            tables,
+            search,
+            coarse,
+            half_width_j_per_kg=float(tube_j_per_kg),
+            de=kinetic_step_j_per_kg,
+            time_budget_s=time_budget_s,
+            start_speed_mps=start_speed_mps,
+            price_guess=price_guess,
+            tube_centre=tube_centre,
+        )
+        if not sol.met and if_infeasible == "raise" and time_budget_s is not None:
+            raise TimeBudgetError(_budget_message(float(time_budget_s), sol.min_time_s))
+    v_nodes = tab.v_state[sol.states]
+    dwell = road.dwell_total_s
+    aux_rate = (
+        _standstill_rate_g_s(vehicle, equivalence_factor, soc_min, soc_max, control_step_w)
+        if dwell > 0
+        else 0.0
+    )
+    co2_model = float(sol.co2_g) + aux_rate * dwell * vehicle.fuel_co2_g_per_g
+    cycle, s_k = _cycle_from_nodes(road, v_nodes, name)
+    return EcoVelocity(
+        cycle=cycle,
+        sample_distance_m=s_k,
+        distance_m=road.distance_m.copy(),
+        speed_mps=v_nodes,
+        trip_time_s=float(sol.trip_time_s),
+        time_budget_s=None if time_budget_s is None else float(time_budget_s),
+        min_time_s=float(sol.min_time_s),
+        time_budget_met=sol.met,
+        time_price_g_per_s=float(sol.price_g_per_s),
+        equivalence_factor=float(equivalence_factor),
+        co2_model_g=co2_model,
+        solves=sol.solves + int(tube.get("coarse_solves", 0)),
+        compute_time_s=time.perf_counter() - t0,
+        options={
+            "distance_step_m": float(np.median(tab.ds)),
+            "kinetic_step_j_per_kg": tab.de,
+            "control_step_w": float(control_step_w),
+            "nodes": int(road.distance_m.size),
+            "states": int(tab.grid_state_max.max()) + 1,
+            "cells": int(tab.cost.size),
+            **tube,
+        },
+    )
+
+
+@dataclass(frozen=True)
+class _GridSolution:
+    states: np.ndarray  # state index at every node
+    trip_time_s: float  # moving + dwell [s]
+    co2_g: float  # stage CO2 along the profile [g] (DP model)
+    price_g_per_s: float  # the time price mu
+    met: bool  # the budget is met (or there is none)
+    min_time_s: float  # the fastest profile on these tables [s]
+    solves: int
+
+
+def _budget_message(budget_s: float, min_time_s: float) -> str:
+    return (
+        f"time budget {budget_s:.0f} s is shorter than the fastest profile within the limits "
+        f"({min_time_s:.0f} s); allow more time (a larger time_slack)"
+    )
+
+
+def _solve_grid(
+    tab: TransitionTables,
+    *,
+    road: EcoRoad,
+    time_budget_s: float | None,
+    if_infeasible: str,
+    start_speed_mps: float,
+    end_speed_mps: float | None,
+    price_tolerance: float,
+    price_guess: float | None,
+    time_tolerance_s: float,
+    cost_tolerance: float,
+    raise_infeasible: bool = True,
+) -> _GridSolution:
+    """Solve the DP on one set of tables: the fastest profile, the free one, the price search."""
+    cost, lo, cnt, ds, v_state, amin = (
+        tab.cost,
+        tab.lo,
+        tab.cnt,
+        tab.ds,
+        tab.v_state,
+        tab.n_state_min,
+    )
     dwell = road.dwell_total_s
     solves = 0
-
     a0 = 0 if road.stop[0] else _state_of(start_speed_mps, tab, 0)
     b_end = 0 if road.stop[-1] else _state_of(end_speed_mps, tab, -1)
 
-    def solve(mu: float) -> tuple[np.ndarray, float, float]:
+    def solve(mu: float) -> _Solution:
         nonlocal solves
         solves += 1
-        _, pol = K.backward(cost, lo, cnt, ds, v_state, mu, b_end, a0)
-        states, moving_s, co2 = K.forward(cost, lo, pol, ds, v_state, a0)
+        _, pol = K.backward(cost, lo, cnt, amin, ds, v_state, mu, b_end, a0)
+        states, moving_s, co2 = K.forward(cost, lo, pol, amin, ds, v_state, a0)
         return states, moving_s + dwell, co2
 
     solves += 1
-    j_fast, pol_fast = K.backward(cost, lo, cnt, ds, v_state, MIN_TIME_PRICE_G_PER_S, b_end, a0)
+    j_fast, pol_fast = K.backward(
+        cost, lo, cnt, amin, ds, v_state, MIN_TIME_PRICE_G_PER_S, b_end, a0
+    )
     if not np.isfinite(j_fast[a0]):
         ok = np.flatnonzero(np.isfinite(j_fast))
         if road.stop[0] or ok.size == 0:
@@ -880,69 +1108,227 @@ def eco_velocity(
             )
         a0 = int(ok[np.argmin(np.abs(ok - a0))])  # a start speed from which the rest can be driven
     # the policy is one for every start state: the fastest profile is read from it directly
-    f_states, f_moving, f_co2 = K.forward(cost, lo, pol_fast, ds, v_state, a0)
+    f_states, f_moving, f_co2 = K.forward(cost, lo, pol_fast, amin, ds, v_state, a0)
     fast = (f_states, f_moving + dwell, f_co2)
     min_time = fast[1]
-    if if_infeasible not in ("raise", "fastest"):
-        raise EcoVelocityError(f"if_infeasible must be 'raise' or 'fastest', got {if_infeasible!r}")
     best = solve(0.0)
     mu = 0.0
     met = True
-    if (
-        time_budget_s is not None
-        and best[1] > time_budget_s
-        and min_time > time_budget_s + 1e-9
-        and if_infeasible == "fastest"
-    ):
-        best, mu, met = fast, MIN_TIME_PRICE_G_PER_S, False
-    elif time_budget_s is not None and best[1] > time_budget_s:
+    if time_budget_s is not None and best[1] > time_budget_s:
         if min_time > time_budget_s + 1e-9:
-            raise TimeBudgetError(
-                f"time budget {time_budget_s:.0f} s is shorter than the fastest profile within the limits "
-                f"({min_time:.0f} s); allow more time (a larger time_slack)"
+            if if_infeasible == "raise" and raise_infeasible:
+                raise TimeBudgetError(_budget_message(float(time_budget_s), min_time))
+            best, mu, met = fast, MIN_TIME_PRICE_G_PER_S, False
+        else:
+            mu, best = _price_search(
+                solve,
+                float(time_budget_s),
+                best,
+                fast,
+                price_tolerance=price_tolerance,
+                price_guess=price_guess,
+                time_tolerance_s=time_tolerance_s,
+                cost_tolerance=cost_tolerance,
             )
-        mu, best = _price_search(
-            solve,
-            float(time_budget_s),
-            best,
-            fast,
-            price_tolerance=price_tolerance,
-            price_guess=price_guess,
-            time_tolerance_s=time_tolerance_s,
-            cost_tolerance=cost_tolerance,
-        )
     states, trip_time, co2 = best
-    v_nodes = v_state[states]
-    aux_rate = (
-        _standstill_rate_g_s(vehicle, equivalence_factor, soc_min, soc_max, control_step_w)
-        if dwell > 0
-        else 0.0
+    return _GridSolution(
+        states, float(trip_time), float(co2), float(mu), met, float(min_time), solves
     )
-    co2_model = float(co2) + aux_rate * dwell * vehicle.fuel_co2_g_per_g
-    cycle, s_k = _cycle_from_nodes(road, v_nodes, name)
-    return EcoVelocity(
-        cycle=cycle,
-        sample_distance_m=s_k,
-        distance_m=road.distance_m.copy(),
-        speed_mps=v_nodes,
-        trip_time_s=float(trip_time),
-        time_budget_s=None if time_budget_s is None else float(time_budget_s),
-        min_time_s=float(min_time),
-        time_budget_met=met,
-        time_price_g_per_s=float(mu),
-        equivalence_factor=float(equivalence_factor),
-        co2_model_g=co2_model,
-        solves=solves,
-        compute_time_s=time.perf_counter() - t0,
-        options={
-            "distance_step_m": float(np.median(ds)),
-            "kinetic_step_j_per_kg": de,
-            "control_step_w": float(control_step_w),
-            "nodes": int(road.distance_m.size),
-            "states": int(v_state.size),
-            "cells": int(cost.size),
+
+
+def _grid_cells(road: EcoRoad, driver: Any, de: float) -> float:
+    """Estimate of the whole grid's transition-table cells (nodes x states x transitions)."""
+    p = _full_limit_driver(driver)
+    ds = np.diff(road.distance_m)
+    states = (
+        0.5 * float(np.minimum(road.node_cap_mps[~road.stop], 100.0).max(initial=1.0)) ** 2 / de
+    )
+    t_max = (p.accel_max_mps2 + p.decel_mps2) * float(ds.max()) / de + 2
+    return float(ds.size) * (states + 1) * t_max
+
+
+def _coarse_solution(
+    road: EcoRoad, vehicle: Vehicle, *, kinetic_step_j_per_kg: float, **kw: Any
+) -> EcoVelocity | None:
+    """Solve the road coarsened x2 in both steps: the first solve of the tube search.
+
+    None if the road has too few nodes to coarsen or the coarse grid is too coarse for its
+    shortest segments.
+    """
+    coarse_road = road.coarsened()
+    if road.distance_m.size < 8 or coarse_road.distance_m.size > 0.75 * road.distance_m.size:
+        return None  # too few nodes (or stops) to coarsen: the whole grid is solved
+    try:
+        return eco_velocity(
+            coarse_road,
+            vehicle,
+            kinetic_step_j_per_kg=2.0 * kinetic_step_j_per_kg,
+            if_infeasible="fastest",
+            price_tolerance=COARSE_PRICE_TOLERANCE,
+            time_tolerance_s=COARSE_TIME_TOLERANCE_S,
+            cost_tolerance=COARSE_COST_TOLERANCE,
+            **kw,
+        )
+    except EcoVelocityError:
+        return None
+
+
+def _solve_in_tube(
+    road: EcoRoad,
+    tables: Callable[..., TransitionTables],
+    search: Callable[..., _GridSolution],
+    coarse: Callable[..., EcoVelocity | None],
+    *,
+    half_width_j_per_kg: float,
+    de: float,
+    time_budget_s: float | None,
+    start_speed_mps: float,
+    price_guess: float | None,
+    tube_centre: tuple[Any, Any] | None,
+) -> tuple[TransitionTables, _GridSolution, dict[str, Any]]:
+    """Solve the DP in a tube (module Notes).
+
+    Around ``tube_centre`` if given and close enough, else around the coarse solution, or
+    around the coarse grid's fastest profile when the budget is out of the tube's reach. Falls
+    back to the whole grid if the road cannot be coarsened.
+    """
+    tube = partial(
+        _tube_solve,
+        tables=tables,
+        search=search,
+        road=road,
+        de=de,
+        start_speed_mps=start_speed_mps,
+    )
+    # a budget below the time at every segment's speed cap (dwells included) is out of reach:
+    # the answer is the fastest profile, around which the tube is then centred at once
+    fastest_first = time_budget_s is not None and time_budget_s < (
+        float(np.sum(np.diff(road.distance_m) / road.speed_cap_mps)) + road.dwell_total_s
+    )
+    if tube_centre is not None and not fastest_first:
+        centre = (np.asarray(tube_centre[0], dtype=float), np.asarray(tube_centre[1], dtype=float))
+        try:  # twice as wide (a re-plan's start speed and schedule move it), never widened
+            tab, sol, info = tube(
+                centre,
+                half_width_j_per_kg=2.0 * half_width_j_per_kg,
+                price_guess=price_guess,
+                widenings=0,
+            )
+        except EcoVelocityError:  # no admissible profile near the given one
+            pass
+        else:
+            # an answer inside the tube is the grid's; one on its edge is too far from the given
+            # profile: then the coarse solve centres the tube (on its fastest profile if the
+            # budget was missed: the answer is near it). A budget missed inside the tube is
+            # missed on the grid too: the fastest profile (the highest speed the limits allow
+            # at every node) is then inside the tube.
+            if not info["tube_binding"]:
+                return tab, sol, info
+            fastest_first = not sol.met
+    first = coarse(time_budget_s=1.0 if fastest_first else time_budget_s, price_guess=price_guess)
+    if first is None:  # too few nodes to coarsen: the whole grid
+        tab = tables()
+        return tab, search(tab, price_guess=price_guess), {}
+    # the fine grid's fastest launches faster than the coarse one's: a wider tube at once
+    tab, sol, info = tube(
+        first,
+        half_width_j_per_kg=half_width_j_per_kg * (2.0 if fastest_first else 1.0),
+        price_guess=price_guess,
+    )
+    if sol.met or fastest_first or not info["tube_binding"] or time_budget_s is None:
+        return tab, sol, info
+    # the budget is out of the tube's reach: centre it on the coarse grid's fastest
+    fastest = coarse(time_budget_s=1.0, price_guess=None)
+    if fastest is None:
+        return tab, sol, info
+    tab_f, sol_f, info_f = tube(
+        fastest, half_width_j_per_kg=2.0 * half_width_j_per_kg, price_guess=None
+    )
+    info_f["coarse_solves"] += info["coarse_solves"]
+    if sol_f.met or sol_f.trip_time_s < sol.trip_time_s:
+        return tab_f, sol_f, {**info_f, "tube_centre": "fastest"}
+    return tab, replace(sol, min_time_s=min(sol.min_time_s, sol_f.min_time_s)), info
+
+
+def _tube_solve(
+    coarse: EcoVelocity | tuple[np.ndarray, np.ndarray],
+    *,
+    tables: Callable[..., TransitionTables],
+    search: Callable[..., _GridSolution],
+    road: EcoRoad,
+    de: float,
+    half_width_j_per_kg: float,
+    start_speed_mps: float,
+    price_guess: float | None,
+    widenings: int = TUBE_WIDENINGS,
+) -> tuple[TransitionTables, _GridSolution, dict[str, Any]]:
+    """Solve in the tube around ``coarse``, doubling it while the profile touches its edge.
+
+    ``coarse`` is a coarse solution or a given ``(distance_m, speed_mps)`` profile; the tube
+    doubles at most ``widenings`` times.
+    """
+    if isinstance(coarse, EcoVelocity):
+        centre = (coarse.distance_m, coarse.speed_mps)
+        mu_c = coarse.time_price_g_per_s
+        guess = mu_c if 0 < mu_c < MIN_TIME_PRICE_G_PER_S else price_guess
+        info: dict[str, Any] = {
+            "coarse_solves": coarse.solves,
+            "coarse_co2_model_g": coarse.co2_model_g,
+        }
+    else:
+        centre, guess, info = coarse, price_guess, {"coarse_solves": 0, "tube_centre": "given"}
+    half_width = half_width_j_per_kg
+    for widened in range(widenings + 1):
+        band = _tube_band(road, centre, de, half_width, start_speed_mps)
+        tab = tables(state_band=band)
+        sol = search(tab, price_guess=guess, raise_infeasible=False)
+        binding = _tube_binding(tab, sol.states)
+        if not binding or widened == widenings:
+            break
+        half_width *= 2.0
+    return (
+        tab,
+        sol,
+        {
+            "tube_j_per_kg": half_width,
+            "tube_widened": widened,
+            "tube_binding": bool(binding),
+            **info,
         },
     )
+
+
+def _tube_band(
+    road: EcoRoad,
+    centre: tuple[np.ndarray, np.ndarray],
+    de: float,
+    half_width_j_per_kg: float,
+    start_speed_mps: float,
+) -> tuple[np.ndarray, np.ndarray]:
+    """States within ``half_width_j_per_kg`` of the centre profile's v^2/2 at every node.
+
+    ``centre`` is ``(distance_m, speed_mps)`` of a profile (the coarse solution's nodes).
+
+    Between the coarse nodes v^2/2 is linear in distance (constant acceleration), so the
+    coarse profile at a fine node is the linear interpolation; the band's ends round outward.
+    The first node's band also covers the start speed (a re-plan's), the last node takes its
+    whole range (it is no source of a transition, so it costs no table space).
+    """
+    e = np.interp(road.distance_m, centre[0], 0.5 * np.asarray(centre[1], dtype=float) ** 2)
+    e_lo, e_hi = e.copy(), e.copy()
+    e_start = 0.5 * float(start_speed_mps) ** 2
+    e_lo[0], e_hi[0] = min(e[0], e_start), max(e[0], e_start)
+    lo = np.floor((e_lo - half_width_j_per_kg) / de).astype(np.int64)
+    hi = np.ceil((e_hi + half_width_j_per_kg) / de).astype(np.int64)
+    lo[-1], hi[-1] = 1, np.iinfo(np.int32).max
+    return np.maximum(lo, 1), hi
+
+
+def _tube_binding(tab: TransitionTables, states: np.ndarray) -> bool:
+    """Whether the profile touches the tube's edge where the grid goes on beyond it."""
+    at_lo = (states == tab.n_state_min) & (tab.n_state_min > 1)
+    at_hi = (states == tab.n_state_max) & (tab.n_state_max < tab.grid_state_max)
+    return bool(np.any(at_lo | at_hi))
 
 
 def _price_search(
@@ -1022,7 +1408,7 @@ def _state_of(speed_mps: float | None, tab: TransitionTables, node: int) -> int:
             "(end_speed_mps) >= 0"
         )
     k = int(round(0.5 * speed_mps**2 / tab.de))
-    return int(min(max(k, 1), tab.n_state_max[node]))
+    return int(min(max(k, 1, tab.n_state_min[node]), tab.n_state_max[node]))
 
 
 def _standstill_rate_g_s(

@@ -71,12 +71,13 @@ def trip_eco_velocity(
     On the default grid (:data:`simcore.eco_velocity.DISTANCE_STEP_M`,
     :data:`~simcore.eco_velocity.KINETIC_STEP_J_PER_KG`) the fastest profile can be slower than
     the predicted drive (at slack 0 the budget is the predicted time): the acceleration law
-    holds at each segment's end speed, so 20 m segments launch and brake more gently than the
+    holds at each segment's end speed, so 10 m segments launch more gently than the
     predictor's 2 m steps, and speeds are quantised to the grid. When the default grid cannot
     meet the budget, the grid is refined (both steps divided by 2, 3, ...) while the transition
-    table stays under :data:`REFINE_MAX_CELLS`; the first grid that meets it is used, else the
-    default grid's fastest profile (the plan says so). ``eco.options["refined"]`` is the
-    divisor used (1: the default grid).
+    table (of the tube, see :func:`simcore.eco_velocity.eco_velocity`) stays under
+    :data:`REFINE_MAX_CELLS`; the first grid that meets it is used, else the default grid's
+    fastest profile (the plan says so). ``eco.options["refined"]`` is the divisor used (1: the
+    default grid).
     """
     from simcore.eco_velocity import DISTANCE_STEP_M, KINETIC_STEP_J_PER_KG, eco_velocity
 

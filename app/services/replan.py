@@ -359,9 +359,11 @@ def progress(
         if_infeasible="fastest",
         start_speed_mps=v_now,
         end_speed_mps=v_plan_end,
-        kinetic_step_j_per_kg=ctx.eco.options.get("kinetic_step_j_per_kg", 2.5),
+        kinetic_step_j_per_kg=ctx.eco.options["kinetic_step_j_per_kg"],
         price_tolerance=0.02,
         price_guess=ctx.eco.time_price_g_per_s or None,
+        # the plan's own profile ahead centres the tube (no coarse solve; same grid)
+        tube_centre=(ctx.eco.distance_m - cut, ctx.eco.speed_mps),
         name="eco ahead",
     )
     timings["eco_velocity"] = time.perf_counter() - t

@@ -44,9 +44,6 @@ def test_315_north_eco_saves_co2_for_every_strategy(slack):
     )
     p = plan(T["origin"], T["destination"], opts).to_dict()
     eco = _check_eco(p, slack)
-    # at slack 0 the default grid's fastest profile is 0.65 % slower than the predicted drive:
-    # the budget is met on a finer grid
-    assert (eco["dp"]["refined"] > 1) == (slack == 0.0)
     assert not eco["within_all_electric_range"]
     # the stops the eco profile makes are the predictor's: 4 round trips of the same road
     assert eco["mandatory_stops"] % 4 in (0, 3)  # turnarounds and the ends are stops too
@@ -71,6 +68,41 @@ def test_slack_zero_never_overruns_silently():
     else:  # the plan says by how much, and what slack would do
         assert eco["min_time_s"] > eco["time_budget_s"]
         assert "time_slack" in eco["time_note"]
+
+
+def test_a_budget_the_default_grid_misses_is_met_on_a_finer_grid():
+    """trip_eco_velocity refines the grid when its default cannot keep the budget: a budget
+    between the default grid's fastest profile and the twice-finer grid's."""
+    from app.services.eco import trip_eco_road, trip_eco_velocity
+    from app.services.planner import join_profiles, route_legs
+    from gis.regions import load_region
+    from simcore.eco_velocity import DISTANCE_STEP_M, KINETIC_STEP_J_PER_KG, eco_velocity
+    from simcore.vehicle import load_vehicle
+
+    region, veh = load_region("columbus"), load_vehicle("challenge_x_phev")
+    pts = [(39.9981, -83.0400), (40.0309, -83.0291)]
+    prof = join_profiles(region, route_legs(region, pts, "distance", veh, None), True)
+    kw = {"driver": "typical", "seed": None, "equivalence_factor": 2.3}
+    _, fast1 = trip_eco_velocity(
+        prof, veh, round_trips=None, time_budget_s=1.0, soc_min=0.25, soc_max=0.95, name="eco", **kw
+    )
+    assert not fast1.time_budget_met and fast1.options["refined"] == 1
+    road2 = trip_eco_road(prof, "typical", None, None, DISTANCE_STEP_M / 2)
+    fast2 = eco_velocity(
+        road2,
+        veh,
+        equivalence_factor=2.3,
+        time_budget_s=1.0,
+        if_infeasible="fastest",
+        kinetic_step_j_per_kg=KINETIC_STEP_J_PER_KG / 2,
+    )
+    assert fast2.trip_time_s < fast1.trip_time_s - 1.0  # a finer grid launches faster (its law holds over shorter segments)
+    budget = 0.5 * (fast1.trip_time_s + fast2.trip_time_s)
+    _, eco = trip_eco_velocity(
+        prof, veh, round_trips=None, time_budget_s=budget, soc_min=0.25, soc_max=0.95, name="eco", **kw
+    )
+    assert eco.options["refined"] == 2
+    assert eco.time_budget_met and eco.trip_time_s <= budget
 
 
 def test_plan_option_rejects_a_bad_slack():

@@ -97,14 +97,22 @@ def test_a_loose_budget_changes_nothing_and_a_tight_one_is_met(veh):
         road, veh, equivalence_factor=S_FACTOR, time_budget_s=free.trip_time_s + 10
     )
     np.testing.assert_array_equal(loose.speed_mps, free.speed_mps)
-    budget = 0.5 * (free.trip_time_s + free.min_time_s)
+    # the fastest profile: a budget out of reach, and the fastest returned
+    fastest = E.eco_velocity(
+        road, veh, equivalence_factor=S_FACTOR, time_budget_s=1.0, if_infeasible="fastest"
+    )
+    assert not fastest.time_budget_met
+    assert fastest.trip_time_s == pytest.approx(fastest.min_time_s)
+    whole = E.eco_velocity(road, veh, equivalence_factor=S_FACTOR, tube_j_per_kg=None)
+    assert whole.min_time_s <= fastest.trip_time_s <= 1.005 * whole.min_time_s
+    budget = 0.5 * (free.trip_time_s + fastest.trip_time_s)
     tight = E.eco_velocity(road, veh, equivalence_factor=S_FACTOR, time_budget_s=budget)
     assert tight.trip_time_s <= budget
     assert tight.time_price_g_per_s > 0
     assert tight.co2_model_g > free.co2_model_g  # time costs CO2
     assert tight.cycle.duration_s <= math.ceil(budget)
     with pytest.raises(E.TimeBudgetError, match="time_slack"):
-        E.eco_velocity(road, veh, equivalence_factor=S_FACTOR, time_budget_s=0.9 * free.min_time_s)
+        E.eco_velocity(road, veh, equivalence_factor=S_FACTOR, time_budget_s=0.99 * whole.min_time_s)
 
 
 def test_limits_stops_and_comfort_on_the_1hz_cycle(veh):
@@ -223,9 +231,11 @@ def test_dp_matches_brute_force_on_a_tiny_road(veh):
             if total < best:
                 best, best_seq = total, seq
         assert best_seq is not None and math.isfinite(best)
-        j_all, pol = K.backward(cost, lo, cnt, ds, v_state, mu, 0, 0)
+        amin = tab.n_state_min
+        assert not amin.any()  # the whole grid: no band
+        j_all, pol = K.backward(cost, lo, cnt, amin, ds, v_state, mu, 0, 0)
         j0 = j_all[0]
-        states, _, _ = K.forward(cost, lo, pol, ds, v_state, 0)
+        states, _, _ = K.forward(cost, lo, pol, amin, ds, v_state, 0)
         assert j0 == pytest.approx(best, rel=1e-6)
         dp_total = sum(stage(i, a, b) for i, (a, b) in enumerate(itertools.pairwise(states)))
         assert dp_total == pytest.approx(best, rel=1e-6)
@@ -279,3 +289,110 @@ def test_standing_costs_the_accessories_from_the_battery(veh):
     assert not np.any(p_axis == 0.0)  # the axis steps around P = 0
     j = int(np.searchsorted(p_axis, 0.0))
     assert np.all(surface[: int(20 / 0.5), j - 1 : j + 1] > 1.4 * rate)
+
+
+def test_coarsened_road_keeps_every_limit_stop_and_the_mean_grade(veh):
+    """The coarse road of the tube search against the fine one it comes from."""
+    fs = np.arange(0.0, 1_000.0 + 1e-9, 2.0)
+    cap = np.where((fs > 300) & (fs < 340), 8.0, 20.0)
+    pd = np.array([0.0, 500.0, 1_000.0])
+    pg = np.array([0.03, -0.02, 0.01])
+    road = E.eco_road_from_constraints(fs, cap, [600.0], [15.0], pd, pg, 10.0)
+    c = road.coarsened()
+    assert set(c.distance_m) <= set(road.distance_m)
+    np.testing.assert_array_equal(c.distance_m[c.stop], road.distance_m[road.stop])
+    assert c.dwell_s.sum() == road.dwell_s.sum()
+    assert np.all(np.diff(c.distance_m) >= np.diff(road.distance_m).min())
+    assert c.distance_m.size < 0.6 * road.distance_m.size
+    # grade: the same integral over the road
+    assert np.sum(c.grade * np.diff(c.distance_m)) == pytest.approx(
+        np.sum(road.grade * np.diff(road.distance_m)), rel=1e-12
+    )
+
+    # every limit of the fine road, at its position: node caps and inner caps
+    def limits(r):
+        d = r.distance_m
+        pos = d[r.inner_segment] + r.inner_fraction * np.diff(d)[r.inner_segment]
+        keep = np.isfinite(r.node_cap_mps)
+        out = dict(zip(np.round(d[keep], 6), r.node_cap_mps[keep], strict=True))
+        out.update(zip(np.round(pos, 6), r.inner_cap_mps, strict=True))
+        return out
+
+    assert limits(c) == limits(road)
+    assert np.all(np.diff(c.inner_segment) >= 0)
+
+
+def test_tube_finds_the_whole_grids_profile(veh):
+    """The tube around the twice-coarser profile against the whole grid, same road and budget.
+
+    A road with stops, a slow stretch and a hill, long enough to need the tube; the tube's
+    answer may differ from the whole grid's only where the whole grid's profile leaves the
+    tube, which the solve would then report (and widen)."""
+    fs = np.arange(0.0, 6_000.0 + 1e-9, 2.0)
+    cap = np.where((fs > 2_000) & (fs < 2_400), 11.0, 25.0)
+    pd = np.array([0.0, 1_000.0, 1_500.0, 4_000.0, 4_600.0, 6_000.0])
+    pg = np.array([0.0, 0.04, -0.04, 0.0, 0.02, 0.0])
+    road = E.eco_road_from_constraints(fs, cap, [1_200.0, 3_500.0], [10.0, 30.0], pd, pg, 10.0)
+    # searches run to convergence, so that two searches reach the same price (at the default
+    # tolerances each stops within 0.05 % CO2 of its own bracket)
+    kw = {
+        "equivalence_factor": S_FACTOR,
+        "kinetic_step_j_per_kg": 1.25,
+        "price_tolerance": 1e-7,
+        "time_tolerance_s": 1e-4,
+        "cost_tolerance": 1e-7,
+    }
+    fast = E.eco_velocity(road, veh, tube_j_per_kg=None, **kw).min_time_s
+    for budget in (None, 1.1 * fast):
+        whole = E.eco_velocity(road, veh, tube_j_per_kg=None, time_budget_s=budget, **kw)
+        E_tube_min = E.TUBE_MIN_CELLS
+        try:
+            E.TUBE_MIN_CELLS = 0  # this road is small enough for the whole grid by default
+            tube = E.eco_velocity(road, veh, time_budget_s=budget, **kw)
+            # centred on a given profile (a re-plan's: the plan's own) there is no coarse solve
+            given = E.eco_velocity(
+                road,
+                veh,
+                time_budget_s=budget,
+                tube_centre=(whole.distance_m, whole.speed_mps),
+                price_guess=whole.time_price_g_per_s or None,
+                **kw,
+            )
+            # ... unless the profile is far from it: then the coarse solve centres the tube
+            far = E.eco_velocity(
+                road,
+                veh,
+                time_budget_s=budget,
+                tube_centre=(whole.distance_m, np.full(whole.speed_mps.size, 25.0)),
+                **kw,
+            )
+        finally:
+            E.TUBE_MIN_CELLS = E_tube_min
+        assert given.options["tube_centre"] == "given" and given.options["coarse_solves"] == 0
+        assert given.co2_model_g == pytest.approx(whole.co2_model_g, rel=1e-4)
+        assert far.options.get("tube_centre") != "given" and far.options["coarse_solves"] > 0
+        assert far.co2_model_g == pytest.approx(whole.co2_model_g, rel=1e-4)
+        assert "tube_j_per_kg" in tube.options and "tube_j_per_kg" not in whole.options
+        assert tube.options["cells"] < 0.5 * whole.options["cells"]
+        assert not tube.options["tube_binding"]
+        assert tube.co2_model_g == pytest.approx(whole.co2_model_g, rel=1e-4)
+        if budget is not None:
+            assert tube.trip_time_s <= budget and whole.trip_time_s <= budget
+        assert np.max(np.abs(tube.speed_mps - whole.speed_mps)) < 1.0
+
+
+def test_a_tube_too_narrow_widens(veh):
+    road = flat_road(4_000.0, cap_mps=25.0, stops=(2_000.0,), step_m=10.0)
+    saved = E.TUBE_MIN_CELLS
+    try:
+        E.TUBE_MIN_CELLS = 0
+        res = E.eco_velocity(
+            road, veh, equivalence_factor=S_FACTOR, kinetic_step_j_per_kg=1.25, tube_j_per_kg=0.5
+        )
+    finally:
+        E.TUBE_MIN_CELLS = saved
+    whole = E.eco_velocity(
+        road, veh, equivalence_factor=S_FACTOR, kinetic_step_j_per_kg=1.25, tube_j_per_kg=None
+    )
+    assert res.options["tube_widened"] >= 1 and res.options["tube_j_per_kg"] > 0.5
+    assert res.co2_model_g >= whole.co2_model_g * (1 - 1e-9)
