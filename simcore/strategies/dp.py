@@ -36,6 +36,15 @@ terminal cost, with :math:`M` ten times the CO2 of making the window's energy fr
 20 % efficiency (:func:`end_penalty_g_per_soc`): no fuel saving pays for ending further away,
 so the DP ends on the target when it can and as close as it can otherwise (a trip within the
 all-electric range, or one whose last braking regenerates after the floor was reached).
+On a trip within the all-electric range (:attr:`TripProblem.within_all_electric_range`) the
+floor is out of reach: a penalty towards it paid the DP to waste battery energy (skip
+regeneration, start the engine to motor it) for a lower end (one UDDS: 11.2 g of fuel, +2.5 %
+CO2 against all-electric driving). There ``"floor"`` asks for no higher an end than the
+all-electric drive's (:attr:`TripProblem.soc_ref_end`), one-sided, at a tenth of the weight:
+the CO2 of making the battery energy from fuel at 20 % efficiency, more than the grid term
+saves (1230 against 567 g/kWh for the Challenge X), so ending higher never pays, while the
+full weight bends the interpolated cost-to-go near the end. ``terminal_reached`` says whether
+the floor itself was reached.
 ``objective``: ``"co2"`` (fuel CO2 plus the grid term) or ``"fuel"`` (fuel only). The result
 says whether the target was reached (``terminal_reached``, ``terminal_gap``) and gives the
 co-state at the start as an ECMS equivalence factor (``equivalence_factor``,
@@ -699,6 +708,13 @@ def dp_terminal_cost_g(
     if target is None:
         return base
     h = grid[1] - grid[0]
+    if terminal == "floor" and problem.within_all_electric_range:
+        # the floor is out of reach (module notes): no higher than the all-electric end, at a
+        # tenth of the weight (the CO2 of making the energy from fuel at 20 % efficiency, still
+        # more than the grid term saves); the full weight bends the interpolated cost-to-go
+        # over ~30 cells (one UDDS at 1401 points: 1.0 g of fuel, +0.25 % CO2)
+        off = np.maximum(grid - problem.soc_ref_end - h * (1.0 + 1e-9), 0.0)
+        return base + 0.1 * end_penalty_g_per_soc(problem) * off
     off = np.maximum(np.abs(grid - target) - h * (1.0 + 1e-9), 0.0)
     return base + end_penalty_g_per_soc(problem) * off
 

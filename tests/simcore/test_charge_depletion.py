@@ -152,6 +152,11 @@ def test_all_electric_range_and_the_reference():
     assert short.soc_ref_end == pytest.approx(ev.soc_final) and long.soc_ref_end == long.soc_min
     dp = get_strategy("dp").solve(short)
     assert not dp.extras["terminal_reached"]  # the floor is out of reach: said, not pretended
+    # ... and not chased: the all-electric drive is one of the DP's plans, so the charge-
+    # depletion DP costs no more than it (a penalty towards the unreachable floor made it burn
+    # fuel to end a few Wh lower)
+    assert dp.co2.co2_g <= ev.co2.co2_g * (1 + 1e-4)
+    assert dp.soc_final == pytest.approx(ev.soc_final, abs=2e-3)
 
 
 def test_engine_starts_are_counted(udds6):
