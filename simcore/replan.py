@@ -59,20 +59,22 @@ References
 
 from __future__ import annotations
 
-from dataclasses import dataclass, fields
+from collections.abc import Callable
+from dataclasses import dataclass, field, fields
 from typing import Any
 
 import numpy as np
 from numba import njit
 
 from simcore.problem import TripProblem, step_soc
-from simcore.strategies._kernels import ecms_pick, power_window_w
+from simcore.strategies._kernels import causal_pick, engine_state_after
 
 __all__ = [
     "ChargeDepletionFactor",
     "ReferencedProblem",
     "charge_depletion_factor",
     "floor_reach_soc",
+    "plan_soc_reference",
     "reachable_soc_reference",
     "soc_reference",
     "with_soc_reference",
@@ -258,13 +260,16 @@ class ChargeDepletionFactor:
 
     ``equivalence_factor`` [-]; ``soc_final`` the constant-factor ECMS's final SOC with it;
     ``within_all_electric_range`` True when even free battery energy cannot reach the floor
-    (then the factor aims at the lowest reachable SOC); ``runs`` the ECMS runs it took.
+    (then the factor aims at the lowest reachable SOC); ``runs`` the ECMS runs it took;
+    ``soc_path`` [-] that run's SOC at every sample from the search's first step to the end
+    (the plan's SOC trajectory; ``soc_path[0]`` is the SOC it started from).
     """
 
     equivalence_factor: float
     soc_final: float
     within_all_electric_range: bool
     runs: int
+    soc_path: np.ndarray = field(repr=False, compare=False)
 
     def summary(self) -> dict[str, Any]:
         """Return the factor, the end SOC, the all-electric flag and the run count as plain data."""
@@ -277,34 +282,86 @@ class ChargeDepletionFactor:
 
 
 # Numba (cache=True) does not notice a change to a kernel imported from another file: after
-# changing step_soc (simcore/problem.py), change this file too, or clear __pycache__/*.nb*.
+# changing step_soc or engine_on_after (simcore/problem.py) or causal_pick /
+# engine_state_after (simcore/strategies/_kernels.py), change this file too, or clear
+# __pycache__/*.nb*.
 @njit(cache=True)
-def _ecms_final_soc(
+def _ecms_soc_path(
     pt: np.ndarray,
     fuel: np.ndarray,
     chem: np.ndarray,
     batt: np.ndarray,
     count: np.ndarray,
     kind: np.ndarray,
+    motored: np.ndarray,
     dt: np.ndarray,
     k0: int,
     soc0: float,
     soc_min: float,
     soc_max: float,
     lam: float,
-) -> float:
-    """Return the final SOC of constant-factor ECMS (no penalty) from step ``k0`` at ``soc0``.
+    start_g: float,
+    min_on: float,
+) -> np.ndarray:
+    """Return the SOC path of constant-factor ECMS (no penalty) from step ``k0`` at ``soc0``.
 
-    The choice of :mod:`simcore.strategies.ecms` step by step, without the replay.
+    The SOC at samples ``k0`` to the end (``soc0`` first).
+
+    The choice of :class:`simcore.strategies.ecms.Ecms` step by step (its kernels
+    :func:`~simcore.strategies._kernels.causal_pick` and
+    :func:`~simcore.strategies._kernels.engine_state_after`: the start cost ``start_g`` [g]
+    and the minimum on-time ``min_on`` [s] on the engine state, the engine off at ``k0``),
+    without the replay.
     """
+    n = count.shape[0]
+    path = np.empty(n + 1 - k0)
+    path[0] = soc0
     soc = soc0
-    for k in range(k0, count.shape[0]):
-        j = 0
-        if kind[k] == 2:
-            p_lo, p_hi = power_window_w(pt, soc, dt[k], soc_min, soc_max)
-            j = ecms_pick(fuel[k], chem[k], batt[k], count[k], lam, p_lo, p_hi)
+    on = False
+    on_s = 0.0
+    for k in range(k0, n):
+        j = causal_pick(
+            pt,
+            k,
+            fuel,
+            chem,
+            batt,
+            count,
+            kind,
+            dt,
+            soc,
+            lam,
+            soc_min,
+            soc_max,
+            on,
+            on_s,
+            start_g,
+            min_on,
+        )
+        on, on_s = engine_state_after(fuel[k, j], dt[k], on, on_s, kind[k], motored[k])
         soc = step_soc(pt, kind[k], batt[k, j], soc, dt[k], soc_max)
-    return soc
+        path[k + 1 - k0] = soc
+    return path
+
+
+def _guess_bracket(
+    run: Callable[[float], np.ndarray], guess: float | None, target: float, s_max: float
+) -> tuple[float, float, np.ndarray | None, np.ndarray | None]:
+    """Return ``(lo, hi, path_lo, path_hi)`` after the runs at ``guess -+ 0.25``.
+
+    A run ending at or below ``target`` moves ``lo`` up to its factor, one ending above moves
+    ``hi`` down (and the second run is skipped); the paths are None where no run was made.
+    """
+    lo, hi = 0.0, s_max
+    path_lo: np.ndarray | None = None
+    path_hi: np.ndarray | None = None
+    if guess is not None and 0.25 < guess < s_max - 0.25:
+        for x in (guess - 0.25, guess + 0.25):
+            path = run(x)
+            if path[-1] > target:
+                return lo, x, path_lo, path
+            lo, path_lo = x, path
+    return lo, hi, path_lo, path_hi
 
 
 def charge_depletion_factor(
@@ -316,6 +373,8 @@ def charge_depletion_factor(
     tolerance: float = FACTOR_TOLERANCE,
     soc_margin: float = 0.002,
     guess: float | None = None,
+    engine_start_fuel_g: float | None = None,
+    min_engine_on_s: float = 0.0,
 ) -> ChargeDepletionFactor:
     """Return the constant factor whose ECMS run ends at the floor (module Notes).
 
@@ -337,77 +396,118 @@ def charge_depletion_factor(
     guess : float [-], optional
         A factor near the answer (the last one, when re-planning): the search brackets
         ``guess +- 0.25`` first and widens only if the answer lies outside.
+    engine_start_fuel_g : float [g], optional
+        Fuel of one engine start, weighed by the ECMS runs as the strategies'
+        ``engine_start_fuel_g`` (default the vehicle's,
+        :func:`simcore.strategies._kernels.start_fuel_g`; 0: free starts).
+    min_engine_on_s : float [s]
+        Minimum engine on-time after a start (the strategies' ``min_engine_on_s``).
 
     Notes
     -----
     The runs choose from the problem's candidate table exactly as
-    :class:`simcore.strategies.ecms.Ecms` with ``penalty=False`` does (same kernels), without
-    replaying the power flows, so a whole bisection costs a few milliseconds once the table
-    exists.
+    :class:`simcore.strategies.ecms.Ecms` with ``penalty=False`` and the same start fuel and
+    minimum on-time does (the same kernels: the equivalent fuel rate of eq. 4.4 plus the start
+    fuel spread over the step on the engine-on candidates while the engine is off, the start
+    rule of :func:`simcore.problem.engine_on_after`; the engine is off at ``from_step``),
+    without replaying the power flows, so a whole bisection costs a few milliseconds once the
+    table exists.
     """
-    from simcore.strategies._kernels import chemical_power_w, co2_parity_equivalence_factor
+    from simcore.strategies._kernels import (
+        chemical_power_table_w,
+        co2_parity_equivalence_factor,
+        start_fuel_g,
+    )
 
     tab = problem.table()
     veh = problem.vehicle
-    voc = float(np.interp(0.5 * (problem.soc_min + problem.soc_max), veh.ocv_soc, veh.ocv_v))
-    cache = problem.__dict__.setdefault("_derived", {})
-    key = ("replan_chem", tab.control_step_w)
-    if key not in cache:
-        cache[key] = np.ascontiguousarray(
-            chemical_power_w(tab.battery_power_w, voc, veh.r_discharge_ohm, veh.r_charge_ohm)
-        )
-    chem = cache[key]
+    chem = chemical_power_table_w(problem, tab)
+    start_g = start_fuel_g(problem, engine_start_fuel_g)
     soc0 = problem.soc_init if soc_now is None else float(soc_now)
     k0 = int(from_step)
     target = problem.soc_min + FLOOR_MARGIN
     runs = 0
 
-    def final_soc(s: float) -> float:
+    def run(s: float) -> np.ndarray:
         nonlocal runs
         runs += 1
-        return float(
-            _ecms_final_soc(
-                problem.powertrain,
-                tab.fuel_rate_g_s,
-                chem,
-                tab.battery_power_w,
-                tab.count,
-                tab.kind,
-                problem.steps.dt_s,
-                k0,
-                soc0,
-                problem.soc_min + soc_margin,
-                problem.soc_max,
-                s / veh.fuel_lhv_j_per_g,
-            )
+        return _ecms_soc_path(
+            problem.powertrain,
+            tab.fuel_rate_g_s,
+            chem,
+            tab.battery_power_w,
+            tab.count,
+            tab.kind,
+            problem.engine_motored,
+            problem.steps.dt_s,
+            k0,
+            soc0,
+            problem.soc_min + soc_margin,
+            problem.soc_max,
+            s / veh.fuel_lhv_j_per_g,
+            start_g,
+            float(min_engine_on_s),
         )
+
+    def result(s: float, path: np.ndarray, within: bool) -> ChargeDepletionFactor:
+        return ChargeDepletionFactor(float(s), float(path[-1]), within, runs, path)
 
     if soc0 <= target:  # at the floor already: charge sustaining from here
         s = co2_parity_equivalence_factor(problem)
-        return ChargeDepletionFactor(float(s), soc0, False, runs)
-    lo_soc = final_soc(0.0)
-    within_aer = lo_soc > target
-    if within_aer:  # the floor is out of reach: deplete as far as free battery energy would
-        target = lo_soc + REACHABLE_MARGIN
-    hi_soc = final_soc(s_max)
-    if hi_soc <= target:
-        return ChargeDepletionFactor(float(s_max), float(hi_soc), within_aer, runs)
-    lo, hi = 0.0, float(s_max)  # soc_final(lo) <= target < soc_final(hi)
-    soc_lo = lo_soc
-    if guess is not None and 0.25 < guess < s_max - 0.25:
-        a, b = guess - 0.25, guess + 0.25
-        soc_a, soc_b = final_soc(a), final_soc(b)
-        if soc_a <= target < soc_b:
-            lo, hi, soc_lo = a, b, soc_a
-        elif soc_b <= target:
-            lo, soc_lo = b, soc_b
-        else:
-            hi = a
+        return result(s, run(s), False)
+    # the bracket: soc_final(lo) <= target < soc_final(hi); a guess brackets +- 0.25 first
+    lo, hi, path_lo, path_hi = _guess_bracket(run, guess, target, float(s_max))
+    within_aer = False
+    if path_lo is None:  # nothing reached the floor yet: does free battery energy reach it?
+        path_lo = run(0.0)
+        lo = 0.0
+        within_aer = bool(path_lo[-1] > target)
+        if within_aer:  # out of reach: deplete as far as free battery energy would
+            target = float(path_lo[-1]) + REACHABLE_MARGIN
+            hi, path_hi = float(s_max), None
+    if path_hi is None:
+        path_hi = run(s_max)
+        if path_hi[-1] <= target:
+            return result(s_max, path_hi, within_aer)
     while hi - lo > tolerance:
         mid = 0.5 * (lo + hi)
-        soc_mid = final_soc(mid)
-        if soc_mid <= target:
-            lo, soc_lo = mid, soc_mid
+        path_mid = run(mid)
+        if path_mid[-1] <= target:
+            lo, path_lo = mid, path_mid
         else:
             hi = mid
-    return ChargeDepletionFactor(float(lo), float(soc_lo), within_aer, runs)
+    return result(lo, path_lo, within_aer)
+
+
+def plan_soc_reference(
+    problem: TripProblem,
+    distance_m: Any,
+    plan: ChargeDepletionFactor,
+    *,
+    from_step: int = 0,
+    distance_now_m: float | None = None,
+) -> np.ndarray:
+    """Return the charge-depletion plan's SOC at trip distances ``distance_m`` [-].
+
+    ``plan`` is :func:`charge_depletion_factor`'s answer from ``from_step``; its ``soc_path``
+    (the constant-factor ECMS run at the factor) is interpolated linearly in distance along
+    the problem's cycle. The path starts where the vehicle is: its first point is placed at
+    ``distance_now_m`` (default the sample ``from_step``), and every distance before that gets
+    the SOC the plan started from.
+
+    Notes
+    -----
+    This is the reference to hand an A-ECMS (thesis eq. 4.7) that starts from the plan's
+    factor: while the vehicle drives as predicted its SOC error stays 0, so the factor stays
+    the plan's; eq. 4.6's line is not the path the constant-factor optimum follows, and the
+    integrating feedback of eq. 4.7 winds up on the difference (module Notes).
+    """
+    d = np.asarray(distance_m, dtype=float)
+    path = np.asarray(plan.soc_path, dtype=float)
+    k = int(np.clip(from_step, 0, problem.cycle.distance_m.size - 1))
+    xp = np.array(problem.cycle.distance_m[k : k + path.size], dtype=float)
+    if distance_now_m is not None and xp.size > 1:
+        xp[0] = min(max(xp[0], float(distance_now_m)), xp[1])
+    elif distance_now_m is not None:
+        xp[0] = float(distance_now_m)
+    return np.interp(d, xp, path)

@@ -41,8 +41,19 @@ HORIZON_M = 5_000.0
 #: A position may fall back this far behind the last known one and still be taken [m].
 BACKTRACK_M = 150.0
 _CACHE_SIZE = 8
-#: Points of the SOC reference handed out (linear between them).
+#: Fewest points of the SOC reference handed out (linear between them).
 REFERENCE_POINTS = 101
+#: Widest spacing of those points [m]: the vehicle's A-ECMS integrates its SOC error against
+#: the reference, so the straight lines between points must stay close to the plan's path
+#: (315 North in 10 legs: 101 points over 40 km put the drive 0.9 % above the plan's CO2,
+#: 100 m apart 0.1 %; scripts/replan_legs.py).
+REFERENCE_SPACING_M = 100.0
+
+
+def _reference_distances_m(start_m: float, end_m: float) -> np.ndarray:
+    """Where the SOC reference is handed out: ``start_m`` to ``end_m`` [m], evenly."""
+    n = max(REFERENCE_POINTS, int(math.ceil((end_m - start_m) / REFERENCE_SPACING_M)) + 1)
+    return np.linspace(start_m, end_m, n)
 
 
 class ProgressError(UserError):
@@ -261,7 +272,7 @@ def progress(
 ) -> dict[str, Any]:
     """One re-plan (module docstring); returns the revision as a JSON-ready dict."""
     from simcore.eco_velocity import eco_velocity
-    from simcore.replan import charge_depletion_factor, reachable_soc_reference
+    from simcore.replan import charge_depletion_factor, plan_soc_reference
 
     t0 = time.perf_counter()
     timings: dict[str, float] = {}
@@ -313,10 +324,14 @@ def progress(
         )
     d_road = _poly_to_road_m(ctx, d_poly)
     trip_m = ctx.road.length_m
-    # rest of the predicted velocity: the first step at or after the position
+    # rest of the predicted velocity: the first step that ends beyond the position (the one
+    # under way there; at a sample's distance, within a micrometre of rounding, the step that
+    # starts from it)
     k_step = int(
         np.clip(
-            np.searchsorted(pr.steps.distance_end_m, d_road * pr.trip_distance_m / trip_m),
+            np.searchsorted(
+                pr.steps.distance_end_m, d_road * pr.trip_distance_m / trip_m + 1e-6, side="right"
+            ),
             0,
             pr.steps.dt_s.size - 1,
         )
@@ -326,11 +341,9 @@ def progress(
         pr, from_step=k_step, soc_now=soc, tolerance=0.01, guess=ctx.eco.equivalence_factor
     )
     timings["equivalence_factor"] = time.perf_counter() - t
-    ref_d = np.linspace(d_road, trip_m, REFERENCE_POINTS)
+    ref_d = _reference_distances_m(d_road, trip_m)
     ref_pr = ref_d * pr.trip_distance_m / trip_m
-    ref = reachable_soc_reference(
-        pr, ref_pr, from_step=k_step, soc_now=soc, distance_now_m=float(ref_pr[0])
-    )
+    ref = plan_soc_reference(pr, ref_pr, cd, from_step=k_step, distance_now_m=float(ref_pr[0]))
     # eco velocity ahead: the horizon, joined to the plan's eco speed at its end
     t = time.perf_counter()
     _, t_plan_now = _eco_at(ctx, d_road)
@@ -425,7 +438,7 @@ def _rerouted(
     from simcore.cycles import DriveCycle
     from simcore.eco_velocity import eco_velocity
     from simcore.problem import TripProblem
-    from simcore.replan import charge_depletion_factor, reachable_soc_reference
+    from simcore.replan import charge_depletion_factor, plan_soc_reference
 
     o = ctx.opts
     leg_m = ctx.leg_length_m
@@ -481,8 +494,8 @@ def _rerouted(
     cd = charge_depletion_factor(pr, soc_now=soc, tolerance=0.005)
     timings["equivalence_factor"] = time.perf_counter() - t
     rest_m = road.length_m
-    ref_d = np.linspace(0.0, rest_m, REFERENCE_POINTS)
-    ref = reachable_soc_reference(pr, ref_d * pr.trip_distance_m / rest_m, from_step=0, soc_now=soc)
+    ref_d = _reference_distances_m(0.0, rest_m)
+    ref = plan_soc_reference(pr, ref_d * pr.trip_distance_m / rest_m, cd)
     t = time.perf_counter()
     left = ctx.time_budget_s - time_s
     eco = eco_velocity(
@@ -598,7 +611,7 @@ def warm_eco(vehicle_ids: list[str] | None = None) -> float:
     from simcore.cycles import DriveCycle
     from simcore.eco_velocity import eco_road_from_constraints, eco_velocity
     from simcore.problem import TripProblem
-    from simcore.replan import charge_depletion_factor, reachable_soc_reference
+    from simcore.replan import charge_depletion_factor, plan_soc_reference
     from simcore.vehicle import list_vehicles, load_vehicle
 
     t0 = time.perf_counter()
@@ -610,7 +623,7 @@ def warm_eco(vehicle_ids: list[str] | None = None) -> float:
         veh = load_vehicle(vid)
         pr = TripProblem.create(DriveCycle("warm-up", t, v, np.zeros_like(t)), veh)
         cd = charge_depletion_factor(pr, from_step=10, soc_now=pr.soc_init, tolerance=0.05)
-        reachable_soc_reference(pr, [0.0, 100.0], from_step=0, soc_now=pr.soc_init)
+        plan_soc_reference(pr, [0.0, 100.0], cd, from_step=10)
         free = eco_velocity(road, veh, equivalence_factor=cd.equivalence_factor)
         eco_velocity(
             road,

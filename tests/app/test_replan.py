@@ -28,11 +28,6 @@ def thesis_plan():
     return p, R.plan_context("thesis-315", p)
 
 
-# simcore.replan's charge-depletion factor is the ECMS of free engine starts (the start cost of
-# #11 item 5 is not in it yet), so the drives it is checked against start for free too
-FREE_STARTS = {"engine_start_fuel_g": 0.0}
-
-
 def rest_cycle(cycle, k: int) -> DriveCycle:
     return DriveCycle(
         "rest", cycle.time_s[k:] - cycle.time_s[k], cycle.speed_mps[k:], cycle.grade[k:]
@@ -41,7 +36,10 @@ def rest_cycle(cycle, k: int) -> DriveCycle:
 
 @pytest.mark.slow
 def test_ten_legs_land_at_the_floor_with_the_plans_co2(thesis_plan):
-    from simcore.replan import with_soc_reference
+    """The product's vehicle (its engine start cost) drives 315 North in 10 legs: at each leg
+    it reports, takes the revision's reference and factor, and drives the leg with A-ECMS."""
+    from simcore.problem import engine_start_steps
+    from simcore.replan import FLOOR_MARGIN, charge_depletion_factor, with_soc_reference
 
     p, ctx = thesis_plan
     cycle, veh = ctx.cycle, ctx.vehicle
@@ -50,7 +48,7 @@ def test_ten_legs_land_at_the_floor_with_the_plans_co2(thesis_plan):
     bounds = [int(np.searchsorted(dist, total * i / 10)) for i in range(10)] + [
         cycle.time_s.size - 1
     ]
-    soc, fuel_g, factors, capped = 0.95, 0.0, [], []
+    soc, factors, legs = 0.95, [], []
     for leg in range(10):
         k0, k1 = bounds[leg], bounds[leg + 1]
         rev = R.progress(
@@ -62,30 +60,40 @@ def test_ten_legs_land_at_the_floor_with_the_plans_co2(thesis_plan):
         factors.append(rev["equivalence_factor"])
         rest = rest_cycle(cycle, k0)
         pr = TripProblem.create(rest, veh, soc_init=soc, soc_min=FLOOR)
-        # the reference the revision hands out: from here to the floor, never above eq. 4.6
-        # from here (the rest's own linear reference), below it only where the floor could not
-        # be reached from the line even all-electric (checked in the next test)
         ref_d = np.asarray(rev["soc_reference"]["distance_m"]) - rev["position"]["distance_m"]
         ref_d = ref_d * pr.trip_distance_m / ref_d[-1]
         ref = np.asarray(rev["soc_reference"]["soc"])
-        # (at the floor, or where all-electric driving from here ends when that is above it)
-        lowest = get_strategy("ev_cs", **FREE_STARTS).solve(pr).soc_final
+        # the reference is the charge-depletion plan from here: the SOC of a full constant-factor
+        # ECMS run (the strategy's own loop and replay) on the rest at the revision's factor
+        plan_rest = get_strategy(
+            "ecms", equivalence_factor=rev["equivalence_factor"], penalty=False
+        ).solve(pr)
+        np.testing.assert_allclose(ref, np.interp(ref_d, rest.distance_m, plan_rest.soc), atol=1e-5)
         assert ref[0] == pytest.approx(soc, abs=1e-6)
-        assert ref[-1] == pytest.approx(FLOOR if lowest < FLOOR + 0.01 else lowest, abs=0.003)
-        line = soc + (ref[-1] - soc) * ref_d / ref_d[-1]  # eq. 4.6 from here to its end
-        assert np.all(ref <= line + 1e-5) and np.all(ref >= ref[-1] - 1e-9)
-        capped.append(bool(np.any(ref < line - 1e-4)))
+        # ... to the floor, or where all-electric driving from here ends when that is above it
+        lowest = get_strategy("ev_cs").solve(pr).soc_final
+        assert FLOOR <= ref[-1] <= max(FLOOR, lowest) + FLOOR_MARGIN
         # the vehicle's A-ECMS follows the revision's reference from the revision's factor
-        res = get_strategy(
-            "aecms", equivalence_factor=rev["equivalence_factor"], **FREE_STARTS
-        ).solve(with_soc_reference(pr, ref_d, ref))
+        res = get_strategy("aecms", equivalence_factor=rev["equivalence_factor"]).solve(
+            with_soc_reference(pr, ref_d, ref)
+        )
         n = (
             k1 - k0
         )  # steps of this leg (A-ECMS is causal: the rest of the run does not change them)
-        fuel_g += float(np.sum(res.steps["fuel_rate_g_s"][:n] * res.steps["dt_s"][:n]))
+        legs.append({key: res.steps[key][:n] for key in ("fuel_rate_g_s", "kind", "engine_drag_w")})
+        start_g = res.options["engine_start_fuel_g"]
         soc = float(res.soc[n])
-    assert capped[-1]  # 315 North is only a little longer than the all-electric range
+    assert start_g == pytest.approx(10.0 * 0.227, rel=0.01)  # the vehicle's start cost is paid
     assert abs(soc - FLOOR) <= 0.02
+    # the drive's fuel: the legs joined, each start counted once (an engine running across a
+    # report is not started again) at the vehicle's start fuel
+    drive = {key: np.concatenate([x[key] for x in legs]) for key in legs[0]}
+    starts = int(
+        np.count_nonzero(
+            engine_start_steps(drive["fuel_rate_g_s"], drive["kind"], drive["engine_drag_w"] > 0)
+        )
+    )
+    fuel_g = float(np.sum(drive["fuel_rate_g_s"] * ctx.problem.steps.dt_s)) + start_g * starts
     co2 = trip_co2(
         veh,
         fuel_g=fuel_g,
@@ -95,24 +103,22 @@ def test_ten_legs_land_at_the_floor_with_the_plans_co2(thesis_plan):
         grid_co2_g_per_kwh=ctx.problem.grid_co2_g_per_kwh,
     ).co2_g
     # the plan made at the start: the charge-depletion plan, the DP's global optimum to the
-    # floor (its co-state is the factor s0 a report at the start gets, within 1 %). (One
-    # A-ECMS run over the whole trip is not that plan: since front regeneration pays the
-    # engine's drag, 315 North runs well past the all-electric range and eq. 4.7's integral
-    # feedback charges with the engine, ending 0.021 above the floor at +3 % CO2 -- outside the
-    # floor +- 0.02 asked of the drive; simcore/replan.py notes, scripts/replan_legs.py.)
-    from simcore.replan import charge_depletion_factor
-
+    # floor with the same start cost (its co-state is near the factor s0 a report at the start
+    # gets). (One A-ECMS run over the whole trip on eq. 4.6's line is not that plan: its
+    # integrating feedback (eq. 4.7) winds up on the line's difference from the optimum's path
+    # and charges with the engine, +5 % CO2; simcore/replan.py notes, scripts/replan_legs.py.)
     s0 = charge_depletion_factor(ctx.problem).equivalence_factor
     assert factors[0] == pytest.approx(s0, abs=0.01)
-    dp = get_strategy("dp", **FREE_STARTS).solve(ctx.problem)
+    dp = get_strategy("dp").solve(ctx.problem)
     assert dp.soc_final == pytest.approx(FLOOR, abs=0.005)  # the plan depletes to the floor
     assert abs(co2 - dp.co2.co2_g) <= 0.01 * dp.co2.co2_g
+    assert starts <= 2 * dp.engine_starts + 2  # the start cost keeps the engine from cycling
     # the factor is the one that depletes to the floor with a constant-factor ECMS
     assert charge_depletion_factor(ctx.problem).soc_final == pytest.approx(FLOOR, abs=0.01)
     # and the drive is no worse than A-ECMS run once over the trip, from s0 or from CO2 parity
     for start in (s0, None):
         kw = {} if start is None else {"equivalence_factor": start}
-        once = get_strategy("aecms", **kw, **FREE_STARTS).solve(ctx.problem).co2.co2_g
+        once = get_strategy("aecms", **kw).solve(ctx.problem).co2.co2_g
         assert co2 <= once * 1.01
     assert all(0 < s < 20 for s in factors)
 
@@ -121,7 +127,7 @@ def test_ten_legs_land_at_the_floor_with_the_plans_co2(thesis_plan):
 def test_an_aggressive_driver_gets_a_shallower_reference_and_a_dearer_battery(thesis_plan):
     from dataclasses import replace
 
-    from simcore.replan import charge_depletion_factor
+    from simcore.replan import FLOOR_MARGIN, charge_depletion_factor
     from simcore.velocity import DRIVER_PRESETS, predict_velocity
 
     _, ctx = thesis_plan
@@ -142,8 +148,7 @@ def test_an_aggressive_driver_gets_a_shallower_reference_and_a_dearer_battery(th
     )
     # planned: the charge-depletion plan's factor on the predicted first half; driven: brisker,
     # on electricity as long as it lasts (EV/CS), as a vehicle that ignored the plan would
-    free = FREE_STARTS
-    planned = get_strategy("ecms", equivalence_factor=s_plan, penalty=False, **free).solve(
+    planned = get_strategy("ecms", equivalence_factor=s_plan, penalty=False).solve(
         TripProblem.create(
             DriveCycle(
                 "typ",
@@ -155,7 +160,7 @@ def test_an_aggressive_driver_gets_a_shallower_reference_and_a_dearer_battery(th
             soc_min=FLOOR,
         )
     )
-    driven = get_strategy("ev_cs", **free).solve(TripProblem.create(brisk, veh, soc_min=FLOOR))
+    driven = get_strategy("ev_cs").solve(TripProblem.create(brisk, veh, soc_min=FLOOR))
     mid = {"typical": planned.soc_final, "brisk": driven.soc_final}
     d_half = float(cycle.distance_m[half]) * ctx.road.length_m / float(cycle.distance_m[-1])
     on_plan = R.progress(
@@ -164,13 +169,13 @@ def test_an_aggressive_driver_gets_a_shallower_reference_and_a_dearer_battery(th
     behind = R.progress(ctx, distance_m=d_half, soc=mid["brisk"], time_s=float(cycle.time_s[half]))
     # the new reference spends less per km, and battery energy is dearer now
     assert behind["soc_reference"]["slope_per_km"] > on_plan["soc_reference"]["slope_per_km"]
-    assert behind["soc_reference"]["soc"][-1] == pytest.approx(FLOOR)
+    assert FLOOR <= behind["soc_reference"]["soc"][-1] <= FLOOR + FLOOR_MARGIN
     assert behind["equivalence_factor"] > on_plan["equivalence_factor"]
     # the rest (as predicted) at the new factor lands at the floor; at the plan's it runs out early
     rest = rest_cycle(cycle, half)
     land = {}
     for label, s in (("new", behind["equivalence_factor"]), ("plan", s_plan)):
-        res = get_strategy("ecms", equivalence_factor=s, penalty=False, **free).solve(
+        res = get_strategy("ecms", equivalence_factor=s, penalty=False).solve(
             TripProblem.create(rest, veh, soc_init=mid["brisk"], soc_min=FLOOR)
         )
         hit = np.flatnonzero(res.soc <= FLOOR + 0.01)
