@@ -1,7 +1,8 @@
 r"""Re-planning on the way.
 
-The SOC reference from where the vehicle is (thesis eq. 4.6) and the equivalence factor of the
-charge-depletion plan for the rest of the trip.
+The equivalence factor of the charge-depletion plan for the rest of the trip and that plan's
+SOC path (the reference handed to the vehicle), and the SOC reference of thesis eq. 4.6 from
+where the vehicle is.
 
 Notes
 -----
@@ -22,32 +23,52 @@ spends at most 0.0332), a vehicle that tracks the line arrives above the floor h
 its factor. :func:`floor_reach_soc` is the
 highest SOC at each point from which the floor can still be reached (all-electric from there
 on: the backward recursion :math:`U_N = SOC_{end}`, :math:`U_k = \\max(x, SOC_{end})` with
-:math:`\\mathrm{step}_k(x) = U_{k+1}`, the same battery model as the replay). The re-plan's
-reference is :math:`\\min(SOC_{ref}^{4.6}(d), U(d))` (:func:`reachable_soc_reference`): eq.
-4.6 wherever it can be followed, the all-electric bound where it cannot (on 315 North from
-90.3 % of the trip on).
-
-Measured with front regeneration paying the engine's drag and free engine starts
-(``scripts/replan_legs.py``): A-ECMS re-planned in 10 legs lands at 0.2536, CO2 4419 g (eq.
-4.6 alone: 0.2537, 4415 g), within 0.5 % of DP (0.2518, 4405 g) and of the constant-factor
-plan (0.2536, 4398 g). One A-ECMS run over the whole trip from the same factor does not follow
-the plan: on eq. 4.6 it ends at 0.2709 with 331 g of fuel (4540 g CO2), on the capped
-reference at 0.2584 with 298 g (4512 g), because its integrating feedback (eq. 4.7, kp = 2)
-swings the factor between 0 (41 % of the steps) and 3.3 (:math:`s^*` = 2.45) as the SOC
-drifts about a line the optimum does not follow, and at the high end charges with the engine:
-65 of its 132 engine-on seconds charge the battery, burning 200 g (constant factor: 2 s, 1.4 g). Handed the plan's own
-SOC it reproduces the plan exactly (the SOC error stays 0).
+:math:`\\mathrm{step}_k(x) = U_{k+1}`, the same battery model as the replay).
+:func:`reachable_soc_reference` is :math:`\\min(SOC_{ref}^{4.6}(d), U(d))`: eq. 4.6 wherever
+it can be followed, the all-electric bound where it cannot (on 315 North from 90.3 % of the
+trip on).
 
 **Equivalence factor.** By Pontryagin's minimum principle the co-state of the SOC is nearly
 constant when the OCV and resistance vary little with SOC (LFP: about 3 % over the window),
 so the charge-depletion optimum is an ECMS with one constant factor :math:`s^*`, the one whose
 run ends at the floor (Serrao, Onori, Rizzoni 2011). :func:`charge_depletion_factor` finds it by
-bisection on the constant-factor ECMS (no penalty weight) over the rest of the trip: the final
-SOC falls monotonically as :math:`s` falls (cheaper battery energy, more of it used). If even
-:math:`s = 0` (battery energy free) cannot reach the floor, the rest lies within the
-all-electric range: the plan then depletes as far as it can, and the factor is the largest
-whose run still ends within 0.005 of that lowest reachable SOC (the price at which the engine is
-not yet worth starting), flagged ``within_all_electric_range``.
+bisection on the constant-factor ECMS (no penalty weight) over the rest of the trip, the one
+the vehicle runs (:class:`simcore.strategies.ecms.Ecms`, the same kernels): at each traction
+step the candidate :math:`u` minimising
+
+.. math:: \dot m_f(u) + s\,\frac{P_{chem}(u)}{Q_{lhv}}
+          + [\dot m_f(u) > 0]\,[\text{engine off}]\,\frac{m_{start}}{\Delta t}
+
+(thesis eq. 4.4 plus the start fuel :math:`m_{start}` [g], ``engine.start_fuel_idle_s`` s of
+idle fuel, 2.27 g for the Challenge X, spread over the step), the engine state carried by the
+start rule of :func:`simcore.problem.engine_on_after` (off at the start of the rest). The
+final SOC falls as :math:`s` falls (cheaper battery energy, more of it used; checked by a
+brute-force scan of :math:`s` with full strategy runs, ``tests/simcore/
+test_charge_depletion_factor.py``). If even :math:`s = 0` (battery energy free) cannot reach
+the floor, the rest lies within the all-electric range: the plan then depletes as far as it
+can, and the factor is the largest whose run still ends within 0.005 of that lowest reachable
+SOC (the price at which the engine is not yet worth starting), flagged
+``within_all_electric_range``. The start cost matters: a factor found with free starts makes
+the ECMS that pays them leave the engine off for moderate loads, reach the floor early and
+hold it with the engine (UDDS x 4, 29.8 mi, floor 0.25: 8.6 % more CO2 than at the factor
+found with the start cost, 2.71 against 3.21; 315 North x 7, 43.6 mi: 2.61 against 3.10).
+
+**The plan's SOC path as the reference.** The run at :math:`s^*` has a SOC path
+(``ChargeDepletionFactor.soc_path``); :func:`plan_soc_reference` hands it out as the re-plan's
+reference. The vehicle's A-ECMS (eq. 4.7, :math:`k_p` = 2 per 1 s update) integrates its SOC
+error against the reference, so given eq. 4.6's line, which the constant-factor optimum does
+not follow, its factor winds up on the difference: on 315 North with the start cost, 0.002 to
+0.005 below the line for 290 s took :math:`s` from 2.62 to 3.78, and the engine, once started,
+charged the battery at 25-40 kW (232 g of fuel charging in the first four of 10 legs; with free
+starts the engine comes on at moderate loads and the SOC stays on the line). Given the plan's
+own path, the SOC error stays 0 while the vehicle drives as predicted and the factor stays
+:math:`s^*`; a vehicle that drives otherwise reports, and the next re-plan starts a new path.
+Measured with the vehicle's start cost (``scripts/replan_legs.py``, 315 North): re-planned in
+10 legs, the drive lands at 0.2590 with 4459 g CO2 and 4 starts, within 0.02 % of the
+constant-factor plan made at the start (0.2580, 4458 g, 4 starts) and 0.54 % of DP (0.2518,
+4435 g, 2 starts; its co-state factor 2.50, :math:`s^*` = 2.62); one A-ECMS run over the whole
+trip from :math:`s^*` on eq. 4.6 ends at 0.2537 with 4660 g (12 starts), on the capped line at
+0.2536 with 4621 g.
 
 References
 ----------

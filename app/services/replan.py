@@ -6,11 +6,14 @@ trip), its ``soc`` and the elapsed ``time_s``. The answer (a *revision* of the p
 * **where**: the position snapped to the trip's polyline (out and back for round trips, the
   match nearest the last known position wins), or, farther than :data:`OFF_ROUTE_M` from it,
   a new route from there to the end of the current leg followed by the rest of the trip;
-* **the SOC reference** from the current SOC to the floor at the destination, linear in
-  distance (thesis eq. 4.6 re-anchored), capped where the line asks for more than driving
-  all-electric could spend (:func:`simcore.replan.reachable_soc_reference`);
 * **the equivalence factor to use now**: the constant factor of the charge-depletion plan for
-  the rest of the trip from the current SOC (:func:`simcore.replan.charge_depletion_factor`);
+  the rest of the trip from the current SOC (:func:`simcore.replan.charge_depletion_factor`:
+  the ECMS the vehicle runs, paying its engine starts);
+* **the SOC reference** from the current SOC to the floor at the destination: that plan's SOC
+  path (:func:`simcore.replan.plan_soc_reference`), every :data:`REFERENCE_SPACING_M` or
+  closer, so that the vehicle's A-ECMS, started from the factor, keeps it while the vehicle
+  drives as predicted (eq. 4.6's line is not the optimum's path, and eq. 4.7's feedback
+  winds up on the difference: :mod:`simcore.replan` Notes);
 * **the eco velocity ahead** over :data:`HORIZON_M` (to the first stop beyond it, or the
   end): the eco DP from the vehicle's speed to the plan's standstill there, within
   the time the plan's eco profile takes over that stretch less any delay so far (a vehicle
@@ -45,8 +48,9 @@ _CACHE_SIZE = 8
 REFERENCE_POINTS = 101
 #: Widest spacing of those points [m]: the vehicle's A-ECMS integrates its SOC error against
 #: the reference, so the straight lines between points must stay close to the plan's path
-#: (315 North in 10 legs: 101 points over 40 km put the drive 0.9 % above the plan's CO2,
-#: 100 m apart 0.1 %; scripts/replan_legs.py).
+#: (315 North in 10 legs: 101 points over its 40 km put the drive's CO2 0.93 % above the
+#: constant-factor plan's, 1.45 % above DP's; 100 m apart 0.02 % and 0.54 %;
+#: scripts/replan_legs.py).
 REFERENCE_SPACING_M = 100.0
 
 
