@@ -447,31 +447,31 @@ def charge_depletion_factor(
     soc0 = problem.soc_init if soc_now is None else float(soc_now)
     k0 = int(from_step)
     target = problem.soc_min + FLOOR_MARGIN
-    runs = 0
+    done: dict[float, np.ndarray] = {}  # the runs made, by factor (a bracket may be re-used)
 
     def run(s: float) -> np.ndarray:
-        nonlocal runs
-        runs += 1
-        return _ecms_soc_path(
-            problem.powertrain,
-            tab.fuel_rate_g_s,
-            chem,
-            tab.battery_power_w,
-            tab.count,
-            tab.kind,
-            problem.engine_motored,
-            problem.steps.dt_s,
-            k0,
-            soc0,
-            problem.soc_min + soc_margin,
-            problem.soc_max,
-            s / veh.fuel_lhv_j_per_g,
-            start_g,
-            float(min_engine_on_s),
-        )
+        if s not in done:
+            done[s] = _ecms_soc_path(
+                problem.powertrain,
+                tab.fuel_rate_g_s,
+                chem,
+                tab.battery_power_w,
+                tab.count,
+                tab.kind,
+                problem.engine_motored,
+                problem.steps.dt_s,
+                k0,
+                soc0,
+                problem.soc_min + soc_margin,
+                problem.soc_max,
+                s / veh.fuel_lhv_j_per_g,
+                start_g,
+                float(min_engine_on_s),
+            )
+        return done[s]
 
     def result(s: float, path: np.ndarray, within: bool) -> ChargeDepletionFactor:
-        return ChargeDepletionFactor(float(s), float(path[-1]), within, runs, path)
+        return ChargeDepletionFactor(float(s), float(path[-1]), within, len(done), path)
 
     if soc0 <= target:  # at the floor already: charge sustaining from here
         s = co2_parity_equivalence_factor(problem)
@@ -485,7 +485,8 @@ def charge_depletion_factor(
         within_aer = bool(path_lo[-1] > target)
         if within_aer:  # out of reach: deplete as far as free battery energy would
             target = float(path_lo[-1]) + REACHABLE_MARGIN
-            hi, path_hi = float(s_max), None
+            lo, hi, path_g, path_hi = _guess_bracket(run, guess, target, float(s_max))
+            path_lo = path_lo if path_g is None else path_g
     if path_hi is None:
         path_hi = run(s_max)
         if path_hi[-1] <= target:

@@ -100,3 +100,16 @@ def test_at_the_floor_the_factor_is_charge_sustaining(udds3):
     cd = charge_depletion_factor(udds3, from_step=100, soc_now=FLOOR + 0.005)
     assert cd.equivalence_factor == pytest.approx(co2_parity_equivalence_factor(udds3))
     assert cd.soc_path[0] == FLOOR + 0.005 and cd.soc_path.size == udds3.cycle.time_s.size - 100
+
+
+def test_a_guess_only_shortens_the_search_within_the_all_electric_range(udds1):
+    """Out of reach of the floor the target moves (the lowest end + REACHABLE_MARGIN) after the
+    guess's runs were judged against the floor: near or far, the answer is the one without."""
+    plain = charge_depletion_factor(udds1)
+    assert plain.within_all_electric_range
+    for g in (plain.equivalence_factor, plain.equivalence_factor + 0.3, 1.0, 10.0):
+        cd = charge_depletion_factor(udds1, guess=g)
+        assert cd.within_all_electric_range
+        assert cd.equivalence_factor == pytest.approx(plain.equivalence_factor, abs=1.001e-3)
+    near = charge_depletion_factor(udds1, guess=plain.equivalence_factor)
+    assert near.runs < plain.runs
