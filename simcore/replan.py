@@ -43,15 +43,16 @@ step the candidate :math:`u` minimising
 idle fuel, 2.27 g for the Challenge X, spread over the step), the engine state carried by the
 start rule of :func:`simcore.problem.engine_on_after` (off at the start of the rest). The
 final SOC falls as :math:`s` falls (cheaper battery energy, more of it used; checked by a
-brute-force scan of :math:`s` with full strategy runs, ``tests/simcore/
-test_charge_depletion_factor.py``). If even :math:`s = 0` (battery energy free) cannot reach
-the floor, the rest lies within the all-electric range: the plan then depletes as far as it
-can, and the factor is the largest whose run still ends within 0.005 of that lowest reachable
-SOC (the price at which the engine is not yet worth starting), flagged
-``within_all_electric_range``. The start cost matters: a factor found with free starts makes
-the ECMS that pays them leave the engine off for moderate loads, reach the floor early and
-hold it with the engine (UDDS x 4, 29.8 mi, floor 0.25: 8.6 % more CO2 than at the factor
-found with the start cost, 2.71 against 3.21; 315 North x 7, 43.6 mi: 2.61 against 3.10).
+brute-force scan of :math:`s` with full strategy runs in
+``tests/simcore/test_charge_depletion_factor.py``). If even :math:`s = 0` (battery energy
+free) cannot reach the floor, the rest lies within the all-electric range: the plan then
+depletes as far as it can, and the factor is the largest whose run still ends within 0.005 of
+that lowest reachable SOC (the price at which the engine is not yet worth starting), flagged
+``within_all_electric_range``. The start cost matters: the ECMS that pays starts, run at the
+factor found with free starts, also ends at the floor but starts the engine far more often
+(UDDS x 4, 29.8 mi, floor 0.25: at 2.71, 109 starts, 1062 g of fuel, 6703 g CO2; at the
+factor found with the start cost, 3.21: 36 starts, 878 g, 6171 g; 315 North: at 2.45, 42
+starts and 4859 g; at 2.62, 4 starts and 4458 g; 315 North x 7, 43.6 mi: 2.61 against 3.10).
 
 **The plan's SOC path as the reference.** The run at :math:`s^*` has a SOC path
 (``ChargeDepletionFactor.soc_path``); :func:`plan_soc_reference` hands it out as the re-plan's
