@@ -1,7 +1,8 @@
 r"""Re-planning on the way.
 
-The SOC reference from where the vehicle is (thesis eq. 4.6) and the equivalence factor of the
-charge-depletion plan for the rest of the trip.
+The equivalence factor of the charge-depletion plan for the rest of the trip and that plan's
+SOC path (the reference handed to the vehicle), and the SOC reference of thesis eq. 4.6 from
+where the vehicle is.
 
 Notes
 -----
@@ -22,32 +23,53 @@ spends at most 0.0332), a vehicle that tracks the line arrives above the floor h
 its factor. :func:`floor_reach_soc` is the
 highest SOC at each point from which the floor can still be reached (all-electric from there
 on: the backward recursion :math:`U_N = SOC_{end}`, :math:`U_k = \\max(x, SOC_{end})` with
-:math:`\\mathrm{step}_k(x) = U_{k+1}`, the same battery model as the replay). The re-plan's
-reference is :math:`\\min(SOC_{ref}^{4.6}(d), U(d))` (:func:`reachable_soc_reference`): eq.
-4.6 wherever it can be followed, the all-electric bound where it cannot (on 315 North from
-90.3 % of the trip on).
-
-Measured with front regeneration paying the engine's drag and free engine starts
-(``scripts/replan_legs.py``): A-ECMS re-planned in 10 legs lands at 0.2536, CO2 4419 g (eq.
-4.6 alone: 0.2537, 4415 g), within 0.5 % of DP (0.2518, 4405 g) and of the constant-factor
-plan (0.2536, 4398 g). One A-ECMS run over the whole trip from the same factor does not follow
-the plan: on eq. 4.6 it ends at 0.2709 with 331 g of fuel (4540 g CO2), on the capped
-reference at 0.2584 with 298 g (4512 g), because its integrating feedback (eq. 4.7, kp = 2)
-swings the factor between 0 (41 % of the steps) and 3.3 (:math:`s^*` = 2.45) as the SOC
-drifts about a line the optimum does not follow, and at the high end charges with the engine:
-65 of its 132 engine-on seconds charge the battery, burning 200 g (constant factor: 2 s, 1.4 g). Handed the plan's own
-SOC it reproduces the plan exactly (the SOC error stays 0).
+:math:`\\mathrm{step}_k(x) = U_{k+1}`, the same battery model as the replay).
+:func:`reachable_soc_reference` is :math:`\\min(SOC_{ref}^{4.6}(d), U(d))`: eq. 4.6 wherever
+it can be followed, the all-electric bound where it cannot (on 315 North from 90.3 % of the
+trip on).
 
 **Equivalence factor.** By Pontryagin's minimum principle the co-state of the SOC is nearly
 constant when the OCV and resistance vary little with SOC (LFP: about 3 % over the window),
 so the charge-depletion optimum is an ECMS with one constant factor :math:`s^*`, the one whose
 run ends at the floor (Serrao, Onori, Rizzoni 2011). :func:`charge_depletion_factor` finds it by
-bisection on the constant-factor ECMS (no penalty weight) over the rest of the trip: the final
-SOC falls monotonically as :math:`s` falls (cheaper battery energy, more of it used). If even
-:math:`s = 0` (battery energy free) cannot reach the floor, the rest lies within the
-all-electric range: the plan then depletes as far as it can, and the factor is the largest
-whose run still ends within 0.005 of that lowest reachable SOC (the price at which the engine is
-not yet worth starting), flagged ``within_all_electric_range``.
+bisection on the constant-factor ECMS (no penalty weight) over the rest of the trip, the one
+the vehicle runs (:class:`simcore.strategies.ecms.Ecms`, the same kernels): at each traction
+step the candidate :math:`u` minimising
+
+.. math:: \dot m_f(u) + s\,\frac{P_{chem}(u)}{Q_{lhv}}
+          + [\dot m_f(u) > 0]\,[\text{engine off}]\,\frac{m_{start}}{\Delta t}
+
+(thesis eq. 4.4 plus the start fuel :math:`m_{start}` [g], ``engine.start_fuel_idle_s`` s of
+idle fuel, 2.27 g for the Challenge X, spread over the step), the engine state carried by the
+start rule of :func:`simcore.problem.engine_on_after` (off at the start of the rest). The
+final SOC falls as :math:`s` falls (cheaper battery energy, more of it used; checked by a
+brute-force scan of :math:`s` with full strategy runs in
+``tests/simcore/test_charge_depletion_factor.py``). If even :math:`s = 0` (battery energy
+free) cannot reach the floor, the rest lies within the all-electric range: the plan then
+depletes as far as it can, and the factor is the largest whose run still ends within 0.005 of
+that lowest reachable SOC (the price at which the engine is not yet worth starting), flagged
+``within_all_electric_range``. The start cost matters: the ECMS that pays starts, run at the
+factor found with free starts, also ends at the floor but starts the engine far more often
+(UDDS x 4, 29.8 mi, floor 0.25: at 2.71, 109 starts, 1062 g of fuel, 6703 g CO2; at the
+factor found with the start cost, 3.21: 36 starts, 878 g, 6171 g; 315 North: at 2.45, 42
+starts and 4859 g; at 2.62, 4 starts and 4458 g; 315 North x 7, 43.6 mi: 2.61 against 3.10).
+
+**The plan's SOC path as the reference.** The run at :math:`s^*` has a SOC path
+(``ChargeDepletionFactor.soc_path``); :func:`plan_soc_reference` hands it out as the re-plan's
+reference. The vehicle's A-ECMS (eq. 4.7, :math:`k_p` = 2 per 1 s update) integrates its SOC
+error against the reference, so given eq. 4.6's line, which the constant-factor optimum does
+not follow, its factor winds up on the difference: on 315 North with the start cost, 0.002 to
+0.005 below the line for 290 s took :math:`s` from 2.62 to 3.78, and the engine, once started,
+charged the battery at 25-40 kW (232 g of fuel charging in the first four of 10 legs; with free
+starts the engine comes on at moderate loads and the SOC stays on the line). Given the plan's
+own path, the SOC error stays 0 while the vehicle drives as predicted and the factor stays
+:math:`s^*`; a vehicle that drives otherwise reports, and the next re-plan starts a new path.
+Measured with the vehicle's start cost (``scripts/replan_legs.py``, 315 North): re-planned in
+10 legs, the drive lands at 0.2590 with 4459 g CO2 and 4 starts, within 0.02 % of the
+constant-factor plan made at the start (0.2580, 4458 g, 4 starts) and 0.54 % of DP (0.2518,
+4435 g, 2 starts; its co-state factor 2.50, :math:`s^*` = 2.62); one A-ECMS run over the whole
+trip from :math:`s^*` on eq. 4.6 ends at 0.2537 with 4660 g (12 starts), on the capped line at
+0.2536 with 4621 g.
 
 References
 ----------
@@ -59,20 +81,22 @@ References
 
 from __future__ import annotations
 
-from dataclasses import dataclass, fields
+from collections.abc import Callable
+from dataclasses import dataclass, field, fields
 from typing import Any
 
 import numpy as np
 from numba import njit
 
 from simcore.problem import TripProblem, step_soc
-from simcore.strategies._kernels import ecms_pick, power_window_w
+from simcore.strategies._kernels import causal_pick, engine_state_after
 
 __all__ = [
     "ChargeDepletionFactor",
     "ReferencedProblem",
     "charge_depletion_factor",
     "floor_reach_soc",
+    "plan_soc_reference",
     "reachable_soc_reference",
     "soc_reference",
     "with_soc_reference",
@@ -258,13 +282,16 @@ class ChargeDepletionFactor:
 
     ``equivalence_factor`` [-]; ``soc_final`` the constant-factor ECMS's final SOC with it;
     ``within_all_electric_range`` True when even free battery energy cannot reach the floor
-    (then the factor aims at the lowest reachable SOC); ``runs`` the ECMS runs it took.
+    (then the factor aims at the lowest reachable SOC); ``runs`` the ECMS runs it took;
+    ``soc_path`` [-] that run's SOC at every sample from the search's first step to the end
+    (the plan's SOC trajectory; ``soc_path[0]`` is the SOC it started from).
     """
 
     equivalence_factor: float
     soc_final: float
     within_all_electric_range: bool
     runs: int
+    soc_path: np.ndarray = field(repr=False, compare=False)
 
     def summary(self) -> dict[str, Any]:
         """Return the factor, the end SOC, the all-electric flag and the run count as plain data."""
@@ -277,34 +304,86 @@ class ChargeDepletionFactor:
 
 
 # Numba (cache=True) does not notice a change to a kernel imported from another file: after
-# changing step_soc (simcore/problem.py), change this file too, or clear __pycache__/*.nb*.
+# changing step_soc or engine_on_after (simcore/problem.py) or causal_pick /
+# engine_state_after (simcore/strategies/_kernels.py), change this file too, or clear
+# __pycache__/*.nb*.
 @njit(cache=True)
-def _ecms_final_soc(
+def _ecms_soc_path(
     pt: np.ndarray,
     fuel: np.ndarray,
     chem: np.ndarray,
     batt: np.ndarray,
     count: np.ndarray,
     kind: np.ndarray,
+    motored: np.ndarray,
     dt: np.ndarray,
     k0: int,
     soc0: float,
     soc_min: float,
     soc_max: float,
     lam: float,
-) -> float:
-    """Return the final SOC of constant-factor ECMS (no penalty) from step ``k0`` at ``soc0``.
+    start_g: float,
+    min_on: float,
+) -> np.ndarray:
+    """Return the SOC path of constant-factor ECMS (no penalty) from step ``k0`` at ``soc0``.
 
-    The choice of :mod:`simcore.strategies.ecms` step by step, without the replay.
+    The SOC at samples ``k0`` to the end (``soc0`` first).
+
+    The choice of :class:`simcore.strategies.ecms.Ecms` step by step (its kernels
+    :func:`~simcore.strategies._kernels.causal_pick` and
+    :func:`~simcore.strategies._kernels.engine_state_after`: the start cost ``start_g`` [g]
+    and the minimum on-time ``min_on`` [s] on the engine state, the engine off at ``k0``),
+    without the replay.
     """
+    n = count.shape[0]
+    path = np.empty(n + 1 - k0)
+    path[0] = soc0
     soc = soc0
-    for k in range(k0, count.shape[0]):
-        j = 0
-        if kind[k] == 2:
-            p_lo, p_hi = power_window_w(pt, soc, dt[k], soc_min, soc_max)
-            j = ecms_pick(fuel[k], chem[k], batt[k], count[k], lam, p_lo, p_hi)
+    on = False
+    on_s = 0.0
+    for k in range(k0, n):
+        j = causal_pick(
+            pt,
+            k,
+            fuel,
+            chem,
+            batt,
+            count,
+            kind,
+            dt,
+            soc,
+            lam,
+            soc_min,
+            soc_max,
+            on,
+            on_s,
+            start_g,
+            min_on,
+        )
+        on, on_s = engine_state_after(fuel[k, j], dt[k], on, on_s, kind[k], motored[k])
         soc = step_soc(pt, kind[k], batt[k, j], soc, dt[k], soc_max)
-    return soc
+        path[k + 1 - k0] = soc
+    return path
+
+
+def _guess_bracket(
+    run: Callable[[float], np.ndarray], guess: float | None, target: float, s_max: float
+) -> tuple[float, float, np.ndarray | None, np.ndarray | None]:
+    """Return ``(lo, hi, path_lo, path_hi)`` after the runs at ``guess -+ 0.25``.
+
+    A run ending at or below ``target`` moves ``lo`` up to its factor, one ending above moves
+    ``hi`` down (and the second run is skipped); the paths are None where no run was made.
+    """
+    lo, hi = 0.0, s_max
+    path_lo: np.ndarray | None = None
+    path_hi: np.ndarray | None = None
+    if guess is not None and 0.25 < guess < s_max - 0.25:
+        for x in (guess - 0.25, guess + 0.25):
+            path = run(x)
+            if path[-1] > target:
+                return lo, x, path_lo, path
+            lo, path_lo = x, path
+    return lo, hi, path_lo, path_hi
 
 
 def charge_depletion_factor(
@@ -316,6 +395,8 @@ def charge_depletion_factor(
     tolerance: float = FACTOR_TOLERANCE,
     soc_margin: float = 0.002,
     guess: float | None = None,
+    engine_start_fuel_g: float | None = None,
+    min_engine_on_s: float = 0.0,
 ) -> ChargeDepletionFactor:
     """Return the constant factor whose ECMS run ends at the floor (module Notes).
 
@@ -337,77 +418,119 @@ def charge_depletion_factor(
     guess : float [-], optional
         A factor near the answer (the last one, when re-planning): the search brackets
         ``guess +- 0.25`` first and widens only if the answer lies outside.
+    engine_start_fuel_g : float [g], optional
+        Fuel of one engine start, weighed by the ECMS runs as the strategies'
+        ``engine_start_fuel_g`` (default the vehicle's,
+        :func:`simcore.strategies._kernels.start_fuel_g`; 0: free starts).
+    min_engine_on_s : float [s]
+        Minimum engine on-time after a start (the strategies' ``min_engine_on_s``).
 
     Notes
     -----
     The runs choose from the problem's candidate table exactly as
-    :class:`simcore.strategies.ecms.Ecms` with ``penalty=False`` does (same kernels), without
-    replaying the power flows, so a whole bisection costs a few milliseconds once the table
-    exists.
+    :class:`simcore.strategies.ecms.Ecms` with ``penalty=False`` and the same start fuel and
+    minimum on-time does (the same kernels: the equivalent fuel rate of eq. 4.4 plus the start
+    fuel spread over the step on the engine-on candidates while the engine is off, the start
+    rule of :func:`simcore.problem.engine_on_after`; the engine is off at ``from_step``),
+    without replaying the power flows, so a whole bisection costs a few milliseconds once the
+    table exists.
     """
-    from simcore.strategies._kernels import chemical_power_w, co2_parity_equivalence_factor
+    from simcore.strategies._kernels import (
+        chemical_power_table_w,
+        co2_parity_equivalence_factor,
+        start_fuel_g,
+    )
 
     tab = problem.table()
     veh = problem.vehicle
-    voc = float(np.interp(0.5 * (problem.soc_min + problem.soc_max), veh.ocv_soc, veh.ocv_v))
-    cache = problem.__dict__.setdefault("_derived", {})
-    key = ("replan_chem", tab.control_step_w)
-    if key not in cache:
-        cache[key] = np.ascontiguousarray(
-            chemical_power_w(tab.battery_power_w, voc, veh.r_discharge_ohm, veh.r_charge_ohm)
-        )
-    chem = cache[key]
+    chem = chemical_power_table_w(problem, tab)
+    start_g = start_fuel_g(problem, engine_start_fuel_g)
     soc0 = problem.soc_init if soc_now is None else float(soc_now)
     k0 = int(from_step)
     target = problem.soc_min + FLOOR_MARGIN
-    runs = 0
+    done: dict[float, np.ndarray] = {}  # the runs made, by factor (a bracket may be re-used)
 
-    def final_soc(s: float) -> float:
-        nonlocal runs
-        runs += 1
-        return float(
-            _ecms_final_soc(
+    def run(s: float) -> np.ndarray:
+        if s not in done:
+            done[s] = _ecms_soc_path(
                 problem.powertrain,
                 tab.fuel_rate_g_s,
                 chem,
                 tab.battery_power_w,
                 tab.count,
                 tab.kind,
+                problem.engine_motored,
                 problem.steps.dt_s,
                 k0,
                 soc0,
                 problem.soc_min + soc_margin,
                 problem.soc_max,
                 s / veh.fuel_lhv_j_per_g,
+                start_g,
+                float(min_engine_on_s),
             )
-        )
+        return done[s]
+
+    def result(s: float, path: np.ndarray, within: bool) -> ChargeDepletionFactor:
+        return ChargeDepletionFactor(float(s), float(path[-1]), within, len(done), path)
 
     if soc0 <= target:  # at the floor already: charge sustaining from here
         s = co2_parity_equivalence_factor(problem)
-        return ChargeDepletionFactor(float(s), soc0, False, runs)
-    lo_soc = final_soc(0.0)
-    within_aer = lo_soc > target
-    if within_aer:  # the floor is out of reach: deplete as far as free battery energy would
-        target = lo_soc + REACHABLE_MARGIN
-    hi_soc = final_soc(s_max)
-    if hi_soc <= target:
-        return ChargeDepletionFactor(float(s_max), float(hi_soc), within_aer, runs)
-    lo, hi = 0.0, float(s_max)  # soc_final(lo) <= target < soc_final(hi)
-    soc_lo = lo_soc
-    if guess is not None and 0.25 < guess < s_max - 0.25:
-        a, b = guess - 0.25, guess + 0.25
-        soc_a, soc_b = final_soc(a), final_soc(b)
-        if soc_a <= target < soc_b:
-            lo, hi, soc_lo = a, b, soc_a
-        elif soc_b <= target:
-            lo, soc_lo = b, soc_b
-        else:
-            hi = a
+        return result(s, run(s), False)
+    # the bracket: soc_final(lo) <= target < soc_final(hi); a guess brackets +- 0.25 first
+    lo, hi, path_lo, path_hi = _guess_bracket(run, guess, target, float(s_max))
+    within_aer = False
+    if path_lo is None:  # nothing reached the floor yet: does free battery energy reach it?
+        path_lo = run(0.0)
+        lo = 0.0
+        within_aer = bool(path_lo[-1] > target)
+        if within_aer:  # out of reach: deplete as far as free battery energy would
+            target = float(path_lo[-1]) + REACHABLE_MARGIN
+            lo, hi, path_g, path_hi = _guess_bracket(run, guess, target, float(s_max))
+            path_lo = path_lo if path_g is None else path_g
+    if path_hi is None:
+        path_hi = run(s_max)
+        if path_hi[-1] <= target:
+            return result(s_max, path_hi, within_aer)
     while hi - lo > tolerance:
         mid = 0.5 * (lo + hi)
-        soc_mid = final_soc(mid)
-        if soc_mid <= target:
-            lo, soc_lo = mid, soc_mid
+        path_mid = run(mid)
+        if path_mid[-1] <= target:
+            lo, path_lo = mid, path_mid
         else:
             hi = mid
-    return ChargeDepletionFactor(float(lo), float(soc_lo), within_aer, runs)
+    return result(lo, path_lo, within_aer)
+
+
+def plan_soc_reference(
+    problem: TripProblem,
+    distance_m: Any,
+    plan: ChargeDepletionFactor,
+    *,
+    from_step: int = 0,
+    distance_now_m: float | None = None,
+) -> np.ndarray:
+    """Return the charge-depletion plan's SOC at trip distances ``distance_m`` [-].
+
+    ``plan`` is :func:`charge_depletion_factor`'s answer from ``from_step``; its ``soc_path``
+    (the constant-factor ECMS run at the factor) is interpolated linearly in distance along
+    the problem's cycle. The path starts where the vehicle is: its first point is placed at
+    ``distance_now_m`` (default the sample ``from_step``), and every distance before that gets
+    the SOC the plan started from.
+
+    Notes
+    -----
+    This is the reference to hand an A-ECMS (thesis eq. 4.7) that starts from the plan's
+    factor: while the vehicle drives as predicted its SOC error stays 0, so the factor stays
+    the plan's; eq. 4.6's line is not the path the constant-factor optimum follows, and the
+    integrating feedback of eq. 4.7 winds up on the difference (module Notes).
+    """
+    d = np.asarray(distance_m, dtype=float)
+    path = np.asarray(plan.soc_path, dtype=float)
+    k = int(np.clip(from_step, 0, problem.cycle.distance_m.size - 1))
+    xp = np.array(problem.cycle.distance_m[k : k + path.size], dtype=float)
+    if distance_now_m is not None and xp.size > 1:
+        xp[0] = min(max(xp[0], float(distance_now_m)), xp[1])
+    elif distance_now_m is not None:
+        xp[0] = float(distance_now_m)
+    return np.interp(d, xp, path)
