@@ -276,7 +276,7 @@ def progress(
 ) -> dict[str, Any]:
     """One re-plan (module docstring); returns the revision as a JSON-ready dict."""
     from simcore.eco_velocity import eco_velocity
-    from simcore.replan import charge_depletion_factor, plan_soc_reference
+    from simcore.replan import charge_depletion_factor, plan_soc_reference, reachable_soc_reference
 
     t0 = time.perf_counter()
     timings: dict[str, float] = {}
@@ -348,6 +348,14 @@ def progress(
     ref_d = _reference_distances_m(d_road, trip_m)
     ref_pr = ref_d * pr.trip_distance_m / trip_m
     ref = plan_soc_reference(pr, ref_pr, cd, from_step=k_step, distance_now_m=float(ref_pr[0]))
+    lin_d = np.linspace(d_road, trip_m, REFERENCE_POINTS)
+    lin = reachable_soc_reference(
+        pr,
+        lin_d * pr.trip_distance_m / trip_m,
+        from_step=k_step,
+        soc_now=soc,
+        distance_now_m=float(ref_pr[0]),
+    )
     # eco velocity ahead: the horizon, joined to the plan's eco speed at its end
     t = time.perf_counter()
     _, t_plan_now = _eco_at(ctx, d_road)
@@ -401,7 +409,9 @@ def progress(
             "distance_m": [round(float(x), 1) for x in ref_d],
             "soc": [round(float(x), 6) for x in ref],
             "slope_per_km": float((ref[-1] - ref[0]) / max(trip_m - d_road, 1e-9) * 1000.0),
+            "kind": "plan",
         },
+        "soc_reference_linear": _linear_reference_json(lin_d, lin),
         "equivalence_factor": cd.equivalence_factor,
         "within_all_electric_range": cd.within_all_electric_range,
         "schedule": {
@@ -412,6 +422,19 @@ def progress(
         },
         "eco_ahead": _eco_json(eco, offset_m=cut),
         "timings_s": timings,
+    }
+
+
+def _linear_reference_json(distance_m: np.ndarray, soc: np.ndarray) -> dict[str, Any]:
+    """Thesis eq. 4.6 re-anchored at the current SOC, capped where even all-electric driving
+    could not spend that much (:func:`simcore.replan.reachable_soc_reference`): the thesis's
+    reference, for a vehicle that wants a line. The plan's path (``soc_reference``) is what the
+    revision's factor was found for; an A-ECMS following this line instead winds up on the
+    difference with eq. 4.7's feedback (simcore/replan.py Notes)."""
+    return {
+        "distance_m": [round(float(x), 1) for x in distance_m],
+        "soc": [round(float(x), 6) for x in soc],
+        "kind": "eq. 4.6",
     }
 
 
@@ -444,7 +467,7 @@ def _rerouted(
     from simcore.cycles import DriveCycle
     from simcore.eco_velocity import eco_velocity
     from simcore.problem import TripProblem
-    from simcore.replan import charge_depletion_factor, plan_soc_reference
+    from simcore.replan import charge_depletion_factor, plan_soc_reference, reachable_soc_reference
 
     o = ctx.opts
     leg_m = ctx.leg_length_m
@@ -502,6 +525,8 @@ def _rerouted(
     rest_m = road.length_m
     ref_d = _reference_distances_m(0.0, rest_m)
     ref = plan_soc_reference(pr, ref_d * pr.trip_distance_m / rest_m, cd)
+    lin_d = np.linspace(0.0, rest_m, REFERENCE_POINTS)
+    lin = reachable_soc_reference(pr, lin_d * pr.trip_distance_m / rest_m, from_step=0, soc_now=soc)
     t = time.perf_counter()
     left = ctx.time_budget_s - time_s
     eco = eco_velocity(
@@ -541,7 +566,9 @@ def _rerouted(
             "distance_m": [round(float(x), 1) for x in ref_d],
             "soc": [round(float(x), 6) for x in ref],
             "slope_per_km": float((ref[-1] - ref[0]) / max(rest_m, 1e-9) * 1000.0),
+            "kind": "plan",
         },
+        "soc_reference_linear": _linear_reference_json(lin_d, lin),
         "equivalence_factor": cd.equivalence_factor,
         "within_all_electric_range": cd.within_all_electric_range,
         "schedule": {

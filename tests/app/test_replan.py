@@ -170,6 +170,16 @@ def test_an_aggressive_driver_gets_a_shallower_reference_and_a_dearer_battery(th
     # the new reference spends less per km, and battery energy is dearer now
     assert behind["soc_reference"]["slope_per_km"] > on_plan["soc_reference"]["slope_per_km"]
     assert FLOOR <= behind["soc_reference"]["soc"][-1] <= FLOOR + FLOOR_MARGIN
+    # beside it, thesis eq. 4.6 re-anchored: the straight line from the SOC now to the floor
+    # at the destination, capped only where all-electric driving could not follow it (the
+    # last stretch: a line asks for more there than braking-heavy driving spends)
+    lin = behind["soc_reference_linear"]
+    d_lin, s_lin = np.asarray(lin["distance_m"]), np.asarray(lin["soc"])
+    want = mid["brisk"] - (mid["brisk"] - FLOOR) * (d_lin - d_lin[0]) / (d_lin[-1] - d_lin[0])
+    assert lin["kind"] == "eq. 4.6"
+    assert np.all(s_lin <= want + 2e-6)
+    assert np.mean(np.abs(s_lin - want) <= 2e-6) >= 0.95
+    assert s_lin[0] == pytest.approx(mid["brisk"], abs=2e-6) and s_lin[-1] == pytest.approx(FLOOR)
     assert behind["equivalence_factor"] > on_plan["equivalence_factor"]
     # the rest (as predicted) at the new factor lands at the floor; at the plan's it runs out early
     rest = rest_cycle(cycle, half)
