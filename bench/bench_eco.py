@@ -2,8 +2,8 @@
 the 315 North trip at ~40 mi, the resolution study (default grid against 4x finer ones), and
 the latency of progress updates against a live loopback server.
 
-* **Eco DP**: :func:`simcore.eco_velocity.eco_velocity` with the trip's charge-depletion
-  factor and a budget of the predicted time x 1.05, warm (JIT compiled, candidate hulls of the
+* **Eco DP**: :func:`simcore.eco_velocity.eco_velocity` with the trip's eco factor
+  (:func:`app.services.eco.eco_equivalence_factor`) and a budget of the predicted time x 1.05, warm (JIT compiled, candidate hulls of the
   vehicle cached), in the default tube against the whole grid at the same steps (same run,
   ratio); the one-off hull build of a new process is reported beside it.
 * **Resolution**: CO2 on the eco profile (the DP's own estimate, the DP power split and
@@ -12,8 +12,9 @@ the latency of progress updates against a live loopback server.
   0.625 J/kg, on one round trip of 315 North; default against 4x finer on the 43.6 mi trip.
 * **Progress**: ``phev-planner serve`` on a free port with a throw-away store; one plan of
   315 North x 7 round trips (43.6 mi) with the eco velocity; then ``POST
-  /v1/plans/{id}/progress`` at 60 positions along the trip (distance or lat/lon in turn), one
-  client, back to back. The first update builds the plan's re-planning context (route,
+  /v1/plans/{id}/progress`` at 60 positions along the trip (distance or lat/lon in turn, the
+  lat/lon of the same trip position), on the plan's schedule but every fourth report a
+  minute late, one client, back to back. The first update builds the plan's re-planning context (route,
   profile, predicted and eco velocity) and is reported apart.
 
 Writes its section of docs/benchmarks.md (``python bench/bench_eco.py``; ``--no-write`` to
@@ -71,10 +72,9 @@ def _timed(fn, repeats):
 
 
 def eco_dp_times(repeats: int) -> dict[str, object]:
-    from app.services.eco import trip_eco_road, trip_eco_velocity
+    from app.services.eco import eco_equivalence_factor, trip_eco_road, trip_eco_velocity
     from simcore import eco_velocity as E
     from simcore.problem import TripProblem
-    from simcore.replan import charge_depletion_factor
 
     out: dict[str, object] = {}
     t = time.perf_counter()
@@ -92,7 +92,7 @@ def eco_dp_times(repeats: int) -> dict[str, object]:
     ):
         prof, cycle, veh = _trip(rt)
         pr = TripProblem.create(cycle, veh)
-        s = charge_depletion_factor(pr).equivalence_factor
+        s = eco_equivalence_factor(pr).equivalence_factor
         budget = cycle.duration_s * (1.0 + slack)
         if slack > 0:
             road = trip_eco_road(prof, "typical", None, rt)
@@ -165,14 +165,13 @@ RESOLUTION_GRIDS = (  # (distance step [m], kinetic-energy step [J/kg], tube?)
 def resolution(round_trips: int, grids=RESOLUTION_GRIDS) -> list[dict[str, object]]:
     """CO2 on the eco profile at each grid: the DP's own estimate, the DP power split and
     A-ECMS replayed on it at 1 Hz (the numbers a plan reports)."""
-    from app.services.eco import trip_eco_road
+    from app.services.eco import eco_equivalence_factor, trip_eco_road
     from simcore import eco_velocity as E
     from simcore.problem import TripProblem
-    from simcore.replan import charge_depletion_factor
     from simcore.strategies import get_strategy
 
     prof, cycle, veh = _trip(round_trips)
-    s = charge_depletion_factor(TripProblem.create(cycle, veh)).equivalence_factor
+    s = eco_equivalence_factor(TripProblem.create(cycle, veh)).equivalence_factor
     budget = cycle.duration_s * 1.05
     rows = []
     for ds, de, tube in grids:
@@ -236,6 +235,23 @@ def free_port() -> int:
         return sck.getsockname()[1]
 
 
+def _trip_position(rest_route: dict, from_m: float):
+    """lat/lon at a trip distance, on the trip's own polyline: the ``rest.route`` of a revision
+    made at ``from_m`` (the plan's ``route`` geometry is one way and simplified: tens of metres
+    off the road, where a report would snap to another pass)."""
+    from gis.geodesy import polyline_cumulative_m
+
+    c = np.asarray(rest_route["geometry"]["coordinates"], dtype=float)
+    along = polyline_cumulative_m(c[:, 0], c[:, 1])
+    scale = along[-1] / float(rest_route["properties"]["length_m"])
+
+    def at(d_m: float) -> tuple[float, float]:
+        x = (d_m - from_m) * scale
+        return float(np.interp(x, along, c[:, 1])), float(np.interp(x, along, c[:, 0]))
+
+    return at
+
+
 def progress_latency(n: int) -> dict[str, float]:
     from app.services.presets import THESIS_315_NORTH as T
 
@@ -288,7 +304,6 @@ def progress_latency(n: int) -> dict[str, float]:
                     time.sleep(0.5)
                 p = c.get(f"/v1/plans/{pid}").json()
                 trip_m = p["trip"]["distance_m"]
-                coords = p["route"]["geojson"]["geometry"]["coordinates"]
                 t = time.perf_counter()
                 first = c.post(
                     f"/v1/plans/{pid}/progress",
@@ -297,23 +312,17 @@ def progress_latency(n: int) -> dict[str, float]:
                 first_s = time.perf_counter() - t
                 assert first.status_code == 201, first.text
                 lat_ms, base_ms, timing_ms = [], [], []
+                position = _trip_position(first.json()["rest"]["route"], 100.0)
                 for i in range(n):
                     frac = (i + 1) / (n + 2)
                     soc = 0.95 - 0.65 * frac
-                    if i % 2:
-                        lon, lat = coords[int(frac * (len(coords) - 1))]
-                        q = {
-                            "lat_deg": lat,
-                            "lon_deg": lon,
-                            "soc": soc,
-                            "time_s": frac * p["eco"]["eco_time_s"],
-                        }
+                    # on schedule, but every fourth report a minute late
+                    time_s = frac * p["eco"]["eco_time_s"] + (60.0 if i % 4 == 3 else 0.0)
+                    if i % 2:  # the lat/lon of the trip position (the route is driven out and back)
+                        lat, lon = position(frac * trip_m)
+                        q = {"lat_deg": lat, "lon_deg": lon, "soc": soc, "time_s": time_s}
                     else:
-                        q = {
-                            "distance_m": frac * trip_m,
-                            "soc": soc,
-                            "time_s": frac * p["eco"]["eco_time_s"],
-                        }
+                        q = {"distance_m": frac * trip_m, "soc": soc, "time_s": time_s}
                     t = time.perf_counter()
                     r = c.post(f"/v1/plans/{pid}/progress", json=q)
                     lat_ms.append(1000 * (time.perf_counter() - t))
@@ -405,7 +414,7 @@ def main() -> int:
         "",
         f"Progress updates, live loopback server, plan of {prog['trip_mi']:.1f} mi with eco velocity: "
         f"p50 **{prog['p50_ms']:.0f} ms**, p95 {prog['p95_ms']:.0f} ms, max {prog['max_ms']:.0f} ms over "
-        f"{prog['n']} updates (target p50 <= 50 ms), of which the re-plan itself (snap, factor, "
+        f"{prog['n']} updates (on the plan's schedule, every fourth a minute late; target p50 <= 50 ms), of which the re-plan itself (snap, factor, "
         f"reference, eco DP ahead) p50 {prog['compute_p50_ms']:.0f} ms; same-run baseline `GET /healthz` "
         f"p50 {prog['healthz_p50_ms']:.1f} ms (ratio {prog['p50_ms'] / prog['healthz_p50_ms']:.0f}x). "
         f"The first update of a plan in a process builds its context: {prog['first_s']:.2f} s "

@@ -164,16 +164,19 @@ def _lookup(
     rate: np.ndarray,
     pmax: np.ndarray,
     v0: float,
-    dv: float,
+    inv_dv: float,
     p0: float,
-    dp: float,
+    inv_dp: float,
     v: float,
     p: float,
 ) -> float:
-    """Bilinear ``rate`` at (v, p) and the interpolated power limit; inf above the limit."""
+    """Bilinear ``rate`` at (v, p) and the interpolated power limit; inf above the limit.
+
+    The axes start at ``v0``, ``p0`` with steps ``1 / inv_dv``, ``1 / inv_dp``.
+    """
     nv = rate.shape[0]
     npw = rate.shape[1]
-    x = (v - v0) / dv
+    x = (v - v0) * inv_dv
     if x < 0.0:
         x = 0.0
     elif x > nv - 1.000001:
@@ -183,7 +186,7 @@ def _lookup(
     pm = (1.0 - wx) * pmax[i] + wx * pmax[i + 1]
     if p > pm:
         return math.inf
-    y = (p - p0) / dp
+    y = (p - p0) * inv_dp
     if y < 0.0:
         y = 0.0
     elif y > npw - 1.000001:
@@ -241,7 +244,10 @@ def transition_costs(
     m = n_state_max.max() + 1
     width = (n_state_max[:n_seg] - n_state_min[:n_seg]).max() + 1  # the sources' bands
     v_of = np.sqrt(2.0 * de * np.arange(m))  # speed of each state (no sqrt in the inner loop)
-    cost = np.full((n_seg, width, t_max), np.inf, dtype=np.float32)
+    inv_dv = 1.0 / dv
+    inv_dp = 1.0 / dp
+    # only cost[i, a, :cnt[i, a]] is ever read: no fill
+    cost = np.empty((n_seg, width, t_max), dtype=np.float32)
     lo = np.zeros((n_seg, width), dtype=np.int32)
     cnt = np.zeros((n_seg, width), dtype=np.int32)
     for i in range(n_seg):
@@ -249,6 +255,8 @@ def transition_costs(
         th = math.atan(grade[i])
         f_grade = mass * g * math.sin(th)
         n_cos = mass * g * math.cos(th)
+        f_const = cr0 * n_cos + f_grade  # force = f_const + (crv n_cos + k v) v + m a
+        m_acc = mass * de / d  # the inertial force per state of speed-up over the segment
         a_min = n_state_min[i]
         for a in range(a_min, n_state_max[i] + 1):
             if a == 0 and not zero[i]:
@@ -281,14 +289,12 @@ def transition_costs(
                 b_hi = b_lo + t_max - 1
             lo[i, ia] = b_lo
             cnt[i, ia] = b_hi - b_lo + 1
+            c_d = co2_per_g * d  # the stage time is d / vm
             for b in range(b_lo, b_hi + 1):
-                vb = v_of[b]
-                vm = 0.5 * (va + vb)
-                dt = d / vm
-                acc = (b - a) * de / d
-                force = (cr0 + crv * vm) * n_cos + k_aero * vm * vm + mass * acc + f_grade
-                r = _lookup(rate, pmax, v0, dv, p0, dp, vm, force * vm)
-                cost[i, ia, b - b_lo] = r * co2_per_g * dt
+                vm = 0.5 * (va + v_of[b])
+                force = f_const + (crv * n_cos + k_aero * vm) * vm + m_acc * (b - a)
+                r = _lookup(rate, pmax, v0, inv_dv, p0, inv_dp, vm, force * vm)
+                cost[i, ia, b - b_lo] = r * c_d / vm
     return cost, lo, cnt
 
 

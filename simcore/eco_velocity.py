@@ -1207,24 +1207,29 @@ def _solve_in_tube(
     )
     if tube_centre is not None and not fastest_first:
         centre = (np.asarray(tube_centre[0], dtype=float), np.asarray(tube_centre[1], dtype=float))
-        try:  # twice as wide (a re-plan's start speed and schedule move it), never widened
-            tab, sol, info = tube(
-                centre,
-                half_width_j_per_kg=2.0 * half_width_j_per_kg,
-                price_guess=price_guess,
-                widenings=0,
-            )
-        except EcoVelocityError:  # no admissible profile near the given one
-            pass
-        else:
-            # an answer inside the tube is the grid's; one on its edge is too far from the given
-            # profile: then the coarse solve centres the tube (on its fastest profile if the
-            # budget was missed: the answer is near it). A budget missed inside the tube is
-            # missed on the grid too: the fastest profile (the highest speed the limits allow
-            # at every node) is then inside the tube.
+        # twice as wide (a re-plan's start speed and schedule move it), never widened; an
+        # answer on its edge re-centres it there once (as iterative DP does), then the coarse
+        # solve centres it (on its fastest profile if the budget was missed: the answer is
+        # near it). An answer inside the tube is the grid's; a budget missed inside the tube
+        # is missed on the grid too: the fastest profile (the highest speed the limits allow
+        # at every node) is then inside the tube.
+        for attempt in range(2):
+            try:
+                tab, sol, info = tube(
+                    centre,
+                    half_width_j_per_kg=2.0 * half_width_j_per_kg,
+                    price_guess=price_guess,
+                    widenings=0,
+                )
+            except EcoVelocityError:  # no admissible profile near the given one
+                break
             if not info["tube_binding"]:
-                return tab, sol, info
+                return tab, sol, {**info, "tube_recentred": attempt}
             fastest_first = not sol.met
+            if fastest_first:
+                break
+            centre = (road.distance_m, tab.v_state[sol.states])
+            price_guess = sol.price_g_per_s or price_guess
     first = coarse(time_budget_s=1.0 if fastest_first else time_budget_s, price_guess=price_guess)
     if first is None:  # too few nodes to coarsen: the whole grid
         tab = tables()

@@ -3,9 +3,9 @@
 The eco velocity (:mod:`simcore.eco_velocity`) is planned on the same road profile as the
 predicted velocity, with the same stops, the trip-time budget ``predicted time x (1 +
 time_slack)``, and the equivalence factor of the trip's charge-depletion plan
-(:func:`simcore.replan.charge_depletion_factor` on the predicted velocity), so that the
-velocity and the power split price battery energy alike. The requested strategies then run
-on the eco cycle at 1 Hz exactly as on the predicted one.
+(:func:`eco_equivalence_factor` on the predicted velocity), so that the velocity and the power
+split price battery energy alike. The requested strategies then run on the eco cycle at 1 Hz
+exactly as on the predicted one.
 """
 
 from __future__ import annotations
@@ -23,6 +23,27 @@ if TYPE_CHECKING:
 DEFAULT_TIME_SLACK = 0.0
 MAX_TIME_SLACK = 1.0
 CHART_POINTS = 1500
+
+
+def eco_equivalence_factor(problem, **kwargs):
+    """The factor the eco DP prices battery energy at: the charge-depletion factor of the ECMS
+    with free engine starts (:func:`simcore.replan.charge_depletion_factor`,
+    ``engine_start_fuel_g=0``; ``kwargs`` go to it).
+
+    The eco DP's stage cost is the best power split of each segment on its own, with no
+    engine state, so it is priced at the factor of the controller that has none either. The
+    factor of the ECMS that pays its starts is higher (3.10 against 2.61 on 315 North x 7
+    round trips): it makes up for starts by pricing battery energy dearer, which a stage cost
+    that cannot see starts then takes at its word. Measured there (bench/bench_eco.py, 5 %
+    slack, default grid): the eco profile planned at 3.10 costs 7175 g with the DP power
+    split and 7820 g with A-ECMS, against 7073 g and 7512 g at 2.61; and at 3.10 the default
+    grid's profile is 2.1 % (DP split) above a 4x finer grid's, at 2.61 0.16 %. The vehicle's
+    own A-ECMS keeps the factor with starts (the plan's ``charge_depletion`` and each
+    revision's ``equivalence_factor``).
+    """
+    from simcore.replan import charge_depletion_factor
+
+    return charge_depletion_factor(problem, engine_start_fuel_g=0.0, **kwargs)
 
 
 #: On a budget the default grid cannot meet, finer grids (distance and kinetic-energy steps
@@ -151,11 +172,10 @@ def eco_section(
     strategy as the plan does, ``predicted`` holds each strategy's summary on the predicted
     velocity."""
     from simcore.problem import TripProblem
-    from simcore.replan import charge_depletion_factor
 
     timings: dict[str, float] = {}
     t = time.perf_counter()
-    cd = charge_depletion_factor(problem)
+    cd = eco_equivalence_factor(problem)
     timings["equivalence_factor"] = time.perf_counter() - t
     t = time.perf_counter()
     budget = float(cycle.duration_s) * (1.0 + time_slack)
@@ -250,7 +270,9 @@ def eco_section(
             "all-electric range: the floor is out of reach; the largest factor whose "
             "ECMS run still depletes as far as free battery energy would"
             if cd.within_all_electric_range
-            else "charge-depletion plan: the constant factor whose ECMS run ends at the floor"
+            else "charge-depletion plan: the constant factor whose ECMS run ends at the floor "
+            "(engine starts free, as in the eco DP's stage cost; the vehicle's own factor, "
+            "which pays its starts, is in each progress revision)"
         ),
         "within_all_electric_range": cd.within_all_electric_range,
         "mandatory_stops": int(stops.size),

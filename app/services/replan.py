@@ -85,6 +85,7 @@ class PlanContext:
     eco: Any  # EcoVelocity of the whole trip
     time_slack: float
     time_budget_s: float
+    factor: float | None = None  # the plan's charge-depletion factor (the vehicle's, with starts)
     # a detour (this context is then the re-route plus the rest of the trip, see _rerouted)
     time_offset_s: float = 0.0  # trip time at this context's start [s]
     rejoins_trip_at_m: float | None = None  # where the detour meets the original trip [m]
@@ -120,7 +121,7 @@ def plan_context(plan_id: str, plan: dict[str, Any], created_at: float = 0.0) ->
     if hit is not None:
         _CONTEXTS.move_to_end(key)
         return hit
-    from app.services.eco import trip_eco_velocity
+    from app.services.eco import eco_equivalence_factor, trip_eco_velocity
     from app.services.planner import PlanOptions, cycle_from_profile, join_profiles, route_legs
     from app.services.user_vehicles import lookup_vehicle
     from gis.geodesy import polyline_cumulative_m
@@ -173,7 +174,7 @@ def plan_context(plan_id: str, plan: dict[str, Any], created_at: float = 0.0) ->
     )
     slack = float((plan.get("eco") or {}).get("time_slack") or o.get("eco_time_slack") or 0.0)
     budget = float(cycle.duration_s) * (1.0 + slack)
-    cd = charge_depletion_factor(problem)
+    cd = eco_equivalence_factor(problem)
     road, eco = trip_eco_velocity(  # the plan's own eco velocity (the same grid refinement)
         prof,
         vehicle,
@@ -202,6 +203,7 @@ def plan_context(plan_id: str, plan: dict[str, Any], created_at: float = 0.0) ->
         eco=eco,
         time_slack=slack,
         time_budget_s=budget,
+        factor=charge_depletion_factor(problem, guess=cd.equivalence_factor).equivalence_factor,
     )
     _CONTEXTS[key] = ctx
     while len(_CONTEXTS) > _CACHE_SIZE:
@@ -275,6 +277,7 @@ def progress(
     horizon_m: float = HORIZON_M,
 ) -> dict[str, Any]:
     """One re-plan (module docstring); returns the revision as a JSON-ready dict."""
+    from app.services.eco import eco_equivalence_factor
     from simcore.eco_velocity import eco_velocity
     from simcore.replan import charge_depletion_factor, plan_soc_reference, reachable_soc_reference
 
@@ -342,8 +345,9 @@ def progress(
     )
     t = time.perf_counter()
     cd = charge_depletion_factor(
-        pr, from_step=k_step, soc_now=soc, tolerance=0.01, guess=ctx.eco.equivalence_factor
+        pr, from_step=k_step, soc_now=soc, tolerance=0.01, guess=ctx.factor
     )
+    s_eco = _eco_factor_now(ctx, cd.equivalence_factor)
     timings["equivalence_factor"] = time.perf_counter() - t
     ref_d = _reference_distances_m(d_road, trip_m)
     ref_pr = ref_d * pr.trip_distance_m / trip_m
@@ -376,7 +380,7 @@ def progress(
     eco = eco_velocity(
         ahead,
         ctx.vehicle,
-        equivalence_factor=cd.equivalence_factor,
+        equivalence_factor=s_eco,
         time_budget_s=max(budget, 1.0),
         driver=ctx.opts.driver,
         soc_min=pr.soc_min,
@@ -386,6 +390,8 @@ def progress(
         end_speed_mps=v_plan_end,
         kinetic_step_j_per_kg=ctx.eco.options["kinetic_step_j_per_kg"],
         price_tolerance=0.02,
+        time_tolerance_s=2.0,  # a horizon of a few minutes: 2 s of its budget may stay unused
+        cost_tolerance=2e-3,
         price_guess=ctx.eco.time_price_g_per_s or None,
         # the plan's own profile ahead centres the tube (no coarse solve; same grid)
         tube_centre=(ctx.eco.distance_m - cut, ctx.eco.speed_mps),
@@ -425,6 +431,16 @@ def progress(
     }
 
 
+def _eco_factor_now(ctx: PlanContext, factor_now: float) -> float:
+    """The eco DP's factor for the rest of the trip: the plan's eco factor (free starts, as the
+    eco DP's stage cost: :func:`app.services.eco.eco_equivalence_factor`) moved by the same
+    ratio as the vehicle's factor since the plan (a second search for it would double the
+    factor's share of an update; the two factors price the same scarcity of battery energy)."""
+    if not ctx.factor or not factor_now:
+        return float(ctx.eco.equivalence_factor)
+    return float(ctx.eco.equivalence_factor) * float(factor_now) / float(ctx.factor)
+
+
 def _linear_reference_json(distance_m: np.ndarray, soc: np.ndarray) -> dict[str, Any]:
     """Thesis eq. 4.6 re-anchored at the current SOC, capped where even all-electric driving
     could not spend that much (:func:`simcore.replan.reachable_soc_reference`): the thesis's
@@ -461,7 +477,7 @@ def _rerouted(
     t0: float,
 ) -> dict[str, Any]:
     """Off the route: a new route to the end of the current leg, then the rest of the trip."""
-    from app.services.eco import trip_eco_road
+    from app.services.eco import eco_equivalence_factor, trip_eco_road
     from app.services.planner import cycle_from_profile, join_profiles
     from gis.routing import route
     from simcore.cycles import DriveCycle
@@ -520,7 +536,10 @@ def _rerouted(
         charger_efficiency=ctx.problem.charger_efficiency,
     )
     t = time.perf_counter()
-    cd = charge_depletion_factor(pr, soc_now=soc, tolerance=0.005)
+    cd = charge_depletion_factor(pr, soc_now=soc, tolerance=0.005, guess=ctx.factor)
+    s_eco = eco_equivalence_factor(
+        pr, soc_now=soc, tolerance=0.02, guess=ctx.eco.equivalence_factor
+    ).equivalence_factor
     timings["equivalence_factor"] = time.perf_counter() - t
     rest_m = road.length_m
     ref_d = _reference_distances_m(0.0, rest_m)
@@ -532,7 +551,7 @@ def _rerouted(
     eco = eco_velocity(
         road,
         ctx.vehicle,
-        equivalence_factor=cd.equivalence_factor,
+        equivalence_factor=s_eco,
         time_budget_s=max(left, 1.0),
         driver=o.driver,
         soc_min=pr.soc_min,
