@@ -72,6 +72,7 @@ def eco_runs(quick: bool = False) -> list[dict[str, Any]]:
                         "eco_time_s": eco["eco_time_s"],
                         "time_budget_met": eco["time_budget_met"],
                         "equivalence_factor": eco["equivalence_factor"],
+                        "grid_refined": int((eco.get("dp") or {}).get("refined") or 1),
                     }
                 )
     return rows
@@ -106,14 +107,27 @@ def eco_section(rows: list[dict[str, Any]]) -> str:
     at5 = [r["saved_percent"] for r in rows if r["time_slack"] == mid]
     at0 = [r["saved_percent"] for r in rows if r["time_slack"] == lo]
     cruise = DRIVER_PRESETS["typical"].traffic_factor
+    refined = sorted(
+        {
+            f"{r['route']} (x{r['grid_refined']})"
+            for r in rows
+            if r["time_slack"] == lo and r["grid_refined"] > 1
+        }
+    )
+    grid = (
+        "the DP meets that time on its default grid"
+        if not refined
+        else "the DP meets that time on its default grid except on "
+        + ", ".join(refined)
+        + ", where the plan refines the grid (both steps divided by the factor shown)"
+    )
     lines.append("")
     lines.append(
         f"At {100 * mid:.0f} % slack the saving spans {min(at5):.1f} to {max(at5):.1f} % across routes and "
         f"strategies (largest: {best['saved_percent']:.1f} %, {best['route']}, {best['strategy']}, slack "
         f"{100 * best['time_slack']:.0f} %). At {100 * lo:.0f} % it spans {min(at0):.1f} to {max(at0):.1f} %: "
         "no later than the predicted typical driver, who accelerates at the comfort limit but cruises at "
-        f"{100 * cruise:.0f} % of the limit; the DP meets that time only on a grid finer than its default, "
-        "which the plan then uses (docs/ECO.md). "
+        f"{100 * cruise:.0f} % of the limit; {grid} (docs/ECO.md). "
         "The literature: " + LITERATURE + ".\n"
     )
     return "\n".join(lines) + "\n"
