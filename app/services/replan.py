@@ -277,7 +277,6 @@ def progress(
     horizon_m: float = HORIZON_M,
 ) -> dict[str, Any]:
     """One re-plan (module docstring); returns the revision as a JSON-ready dict."""
-    from app.services.eco import eco_equivalence_factor
     from simcore.eco_velocity import eco_velocity
     from simcore.replan import charge_depletion_factor, plan_soc_reference, reachable_soc_reference
 

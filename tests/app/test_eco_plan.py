@@ -96,10 +96,19 @@ def test_a_budget_the_default_grid_misses_is_met_on_a_finer_grid():
         if_infeasible="fastest",
         kinetic_step_j_per_kg=KINETIC_STEP_J_PER_KG / 2,
     )
-    assert fast2.trip_time_s < fast1.trip_time_s - 1.0  # a finer grid launches faster (its law holds over shorter segments)
+    assert (
+        fast2.trip_time_s < fast1.trip_time_s - 1.0
+    )  # a finer grid launches faster (its law holds over shorter segments)
     budget = 0.5 * (fast1.trip_time_s + fast2.trip_time_s)
     _, eco = trip_eco_velocity(
-        prof, veh, round_trips=None, time_budget_s=budget, soc_min=0.25, soc_max=0.95, name="eco", **kw
+        prof,
+        veh,
+        round_trips=None,
+        time_budget_s=budget,
+        soc_min=0.25,
+        soc_max=0.95,
+        name="eco",
+        **kw,
     )
     assert eco.options["refined"] == 2
     assert eco.time_budget_met and eco.trip_time_s <= budget

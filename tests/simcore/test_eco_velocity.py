@@ -112,7 +112,9 @@ def test_a_loose_budget_changes_nothing_and_a_tight_one_is_met(veh):
     assert tight.co2_model_g > free.co2_model_g  # time costs CO2
     assert tight.cycle.duration_s <= math.ceil(budget)
     with pytest.raises(E.TimeBudgetError, match="time_slack"):
-        E.eco_velocity(road, veh, equivalence_factor=S_FACTOR, time_budget_s=0.99 * whole.min_time_s)
+        E.eco_velocity(
+            road, veh, equivalence_factor=S_FACTOR, time_budget_s=0.99 * whole.min_time_s
+        )
 
 
 def test_limits_stops_and_comfort_on_the_1hz_cycle(veh):
