@@ -69,8 +69,8 @@ fine grid restricted to ``tube_j_per_kg`` of the coarse profile's :math:`v^2/2` 
 (the price search starting from the coarse price). A profile that touches the tube's edge
 where the grid goes on doubles the tube (up to :data:`TUBE_WIDENINGS` times) and the solve
 says so (``options["tube_binding"]``); a budget the tube cannot meet re-centres it on the
-coarse grid's fastest profile. On 315 North the tube finds the whole grid's profile (CO2
-+0.00 %) with a tenth of its transition cells, 4x faster. ``min_time_s`` is the fastest
+coarse grid's fastest profile. On 315 North (43.6 mi) the tube finds the whole grid's profile
+(CO2 +0.000 %) with a tenth of its transition cells, 3.5x faster. ``min_time_s`` is the fastest
 profile the solve considered (in the tube: an upper bound of the grid's).
 
 Left out: other traffic (car following, queues), signal timing (a signal the predictor stops at
@@ -952,17 +952,15 @@ def eco_velocity(
         raise EcoVelocityError(f"if_infeasible must be 'raise' or 'fastest', got {if_infeasible!r}")
     if tube_j_per_kg is not None and not (tube_j_per_kg > 0 and math.isfinite(tube_j_per_kg)):
         raise EcoVelocityError(f"tube_j_per_kg must be > 0 or None, got {tube_j_per_kg}")
-    tables = partial(
-        transition_tables,
-        road,
-        vehicle,
-        equivalence_factor=equivalence_factor,
-        driver=driver,
-        kinetic_step_j_per_kg=kinetic_step_j_per_kg,
-        control_step_w=control_step_w,
-        soc_min=soc_min,
-        soc_max=soc_max,
-    )
+    grid = {
+        "equivalence_factor": equivalence_factor,
+        "driver": driver,
+        "kinetic_step_j_per_kg": kinetic_step_j_per_kg,
+        "control_step_w": control_step_w,
+        "soc_min": soc_min,
+        "soc_max": soc_max,
+    }
+    tables = partial(transition_tables, road, vehicle, **grid)
     search = partial(
         _solve_grid,
         road=road,
@@ -984,14 +982,9 @@ def eco_velocity(
             road,
             vehicle,
             tube_j_per_kg=tube_j_per_kg if COARSE_TUBE else None,
-            equivalence_factor=equivalence_factor,
-            driver=driver,
-            kinetic_step_j_per_kg=kinetic_step_j_per_kg,
-            control_step_w=control_step_w,
-            soc_min=soc_min,
-            soc_max=soc_max,
             start_speed_mps=start_speed_mps,
             end_speed_mps=end_speed_mps,
+            **grid,
         )
         tab, sol, tube = _solve_in_tube(
             road,
