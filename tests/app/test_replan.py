@@ -219,6 +219,8 @@ def test_progress_api_and_revisions(client, tmp_path):
         0 < ra["position"]["distance_m"] < ra["position"]["distance_m"] + ra["rest"]["distance_m"]
     )
     assert ra["soc_reference"]["soc"][0] == pytest.approx(0.9)
+    assert ra["soc_reference_linear"]["soc"][0] == pytest.approx(0.9)  # eq. 4.6 beside it
+    assert ra["soc_reference_linear"]["kind"] == "eq. 4.6"
     eco = ra["eco_ahead"]
     assert eco["distance_m"][0] == pytest.approx(ra["position"]["distance_m"], abs=25)
     coords = ra["rest"]["route"]["geometry"]["coordinates"]
