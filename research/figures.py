@@ -14,10 +14,16 @@ _M_PER_MI = 1609.344  # metres per statute mile
 
 
 def _save(fig, fig_dir: Path, name: str, written: list[Path]) -> None:
-    for ext in ("png", "svg"):
-        path = fig_dir / f"{name}.{ext}"
-        fig.savefig(path, dpi=DPI, bbox_inches="tight")
-        written.append(path)
+    import matplotlib as mpl
+
+    # the same figure gives the same file: no date in the SVG, fixed element ids (a rerun of
+    # reproduce then changes only the figures whose data changed)
+    with mpl.rc_context({"svg.hashsalt": name}):
+        for ext in ("png", "svg"):
+            path = fig_dir / f"{name}.{ext}"
+            meta = {"Date": None} if ext == "svg" else None
+            fig.savefig(path, dpi=DPI, bbox_inches="tight", metadata=meta)
+            written.append(path)
     import matplotlib.pyplot as plt
 
     plt.close(fig)
