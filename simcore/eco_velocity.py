@@ -139,7 +139,6 @@ TUBE_WIDENINGS = 2
 COARSE_PRICE_TOLERANCE = 1e-2
 COARSE_TIME_TOLERANCE_S = 5.0
 COARSE_COST_TOLERANCE = 5e-3
-COARSE_TUBE = True
 #: A time price so high that the solve is the minimum-time profile [g/s].
 MIN_TIME_PRICE_G_PER_S = 1e7
 
@@ -934,6 +933,14 @@ def eco_velocity(
         When even the fastest profile on the grid arrives after ``time_budget_s``: raise
         :class:`TimeBudgetError` (default), or return the fastest profile with
         ``time_budget_met`` False (a plan then says so).
+    tube_j_per_kg : float [J/kg] or None
+        Half-width of the tube around the twice-coarser grid's profile in which the grid is
+        solved (module Notes, "Grid and tube"); None solves the whole grid. Grids under
+        :data:`TUBE_MIN_CELLS` transition cells are solved whole anyway.
+    tube_centre : (distance_m, speed_mps), optional
+        A profile near the answer (a re-plan: the plan's own eco velocity) to centre the tube
+        on instead of a coarse solve; a profile on the tube's edge re-centres it once, then
+        the coarse solve takes over.
 
     Raises
     ------
@@ -981,7 +988,7 @@ def eco_velocity(
             _coarse_solution,
             road,
             vehicle,
-            tube_j_per_kg=tube_j_per_kg if COARSE_TUBE else None,
+            tube_j_per_kg=tube_j_per_kg,
             start_speed_mps=start_speed_mps,
             end_speed_mps=end_speed_mps,
             **grid,
@@ -1065,7 +1072,6 @@ def _solve_grid(
     price_guess: float | None,
     time_tolerance_s: float,
     cost_tolerance: float,
-    raise_infeasible: bool = True,
 ) -> _GridSolution:
     """Solve the DP on one set of tables: the fastest profile, the free one, the price search."""
     cost, lo, cnt, ds, v_state, amin = (
@@ -1109,7 +1115,7 @@ def _solve_grid(
     met = True
     if time_budget_s is not None and best[1] > time_budget_s:
         if min_time > time_budget_s + 1e-9:
-            if if_infeasible == "raise" and raise_infeasible:
+            if if_infeasible == "raise":
                 raise TimeBudgetError(_budget_message(float(time_budget_s), min_time))
             best, mu, met = fast, MIN_TIME_PRICE_G_PER_S, False
         else:
@@ -1279,7 +1285,8 @@ def _tube_solve(
     for widened in range(widenings + 1):
         band = _tube_band(road, centre, de, half_width, start_speed_mps)
         tab = tables(state_band=band)
-        sol = search(tab, price_guess=guess, raise_infeasible=False)
+        # a budget the tube misses is judged by the caller (the grid may still meet it)
+        sol = search(tab, price_guess=guess, if_infeasible="fastest")
         binding = _tube_binding(tab, sol.states)
         if not binding or widened == widenings:
             break
