@@ -278,7 +278,7 @@ def progress(
 ) -> dict[str, Any]:
     """One re-plan (module docstring); returns the revision as a JSON-ready dict."""
     from simcore.eco_velocity import eco_velocity
-    from simcore.replan import charge_depletion_factor, plan_soc_reference, reachable_soc_reference
+    from simcore.replan import charge_depletion_factor
 
     t0 = time.perf_counter()
     timings: dict[str, float] = {}
@@ -348,16 +348,8 @@ def progress(
     )
     s_eco = _eco_factor_now(ctx, cd.equivalence_factor)
     timings["equivalence_factor"] = time.perf_counter() - t
-    ref_d = _reference_distances_m(d_road, trip_m)
-    ref_pr = ref_d * pr.trip_distance_m / trip_m
-    ref = plan_soc_reference(pr, ref_pr, cd, from_step=k_step, distance_now_m=float(ref_pr[0]))
-    lin_d = np.linspace(d_road, trip_m, REFERENCE_POINTS)
-    lin = reachable_soc_reference(
-        pr,
-        lin_d * pr.trip_distance_m / trip_m,
-        from_step=k_step,
-        soc_now=soc,
-        distance_now_m=float(ref_pr[0]),
+    references = _soc_references(
+        pr, cd, soc, d_road, trip_m, scale=pr.trip_distance_m / trip_m, from_step=k_step
     )
     # eco velocity ahead: the horizon, joined to the plan's eco speed at its end
     t = time.perf_counter()
@@ -410,13 +402,7 @@ def progress(
         "soc": soc,
         "time_s": time_s,
         "rest": {"distance_m": trip_m - d_road, "route": _rest_geojson(ctx, d_poly, lat_s, lon_s)},
-        "soc_reference": {
-            "distance_m": [round(float(x), 1) for x in ref_d],
-            "soc": [round(float(x), 6) for x in ref],
-            "slope_per_km": float((ref[-1] - ref[0]) / max(trip_m - d_road, 1e-9) * 1000.0),
-            "kind": "plan",
-        },
-        "soc_reference_linear": _linear_reference_json(lin_d, lin),
+        **references,
         "equivalence_factor": cd.equivalence_factor,
         "within_all_electric_range": cd.within_all_electric_range,
         "schedule": {
@@ -440,16 +426,47 @@ def _eco_factor_now(ctx: PlanContext, factor_now: float) -> float:
     return float(ctx.eco.equivalence_factor) * float(factor_now) / float(ctx.factor)
 
 
-def _linear_reference_json(distance_m: np.ndarray, soc: np.ndarray) -> dict[str, Any]:
-    """Thesis eq. 4.6 re-anchored at the current SOC, capped where even all-electric driving
-    could not spend that much (:func:`simcore.replan.reachable_soc_reference`): the thesis's
-    reference, for a vehicle that wants a line. The plan's path (``soc_reference``) is what the
-    revision's factor was found for; an A-ECMS following this line instead winds up on the
-    difference with eq. 4.7's feedback (simcore/replan.py Notes)."""
+def _soc_references(
+    pr: Any,
+    cd: Any,
+    soc: float,
+    start_m: float,
+    end_m: float,
+    *,
+    scale: float,
+    from_step: int = 0,
+) -> dict[str, Any]:
+    """The revision's SOC references from ``start_m`` to ``end_m`` [m along the road; x
+    ``scale`` along ``pr``'s cycle], as JSON.
+
+    ``soc_reference``: the charge-depletion plan's SOC path (``cd``, from step ``from_step``),
+    what the revision's factor was found for. ``soc_reference_linear``: thesis eq. 4.6
+    re-anchored at the current SOC, capped where even all-electric driving could not spend
+    that much (:func:`simcore.replan.reachable_soc_reference`), for a vehicle that wants the
+    thesis's line; an A-ECMS following it instead winds up on the difference with eq. 4.7's
+    feedback (simcore/replan.py Notes).
+    """
+    from simcore.replan import plan_soc_reference, reachable_soc_reference
+
+    ref_d = _reference_distances_m(start_m, end_m)
+    now_m = start_m * scale
+    ref = plan_soc_reference(pr, ref_d * scale, cd, from_step=from_step, distance_now_m=now_m)
+    lin_d = np.linspace(start_m, end_m, REFERENCE_POINTS)
+    lin = reachable_soc_reference(
+        pr, lin_d * scale, from_step=from_step, soc_now=soc, distance_now_m=now_m
+    )
     return {
-        "distance_m": [round(float(x), 1) for x in distance_m],
-        "soc": [round(float(x), 6) for x in soc],
-        "kind": "eq. 4.6",
+        "soc_reference": {
+            "distance_m": [round(float(x), 1) for x in ref_d],
+            "soc": [round(float(x), 6) for x in ref],
+            "slope_per_km": float((ref[-1] - ref[0]) / max(end_m - start_m, 1e-9) * 1000.0),
+            "kind": "plan",
+        },
+        "soc_reference_linear": {
+            "distance_m": [round(float(x), 1) for x in lin_d],
+            "soc": [round(float(x), 6) for x in lin],
+            "kind": "eq. 4.6",
+        },
     }
 
 
@@ -482,7 +499,7 @@ def _rerouted(
     from simcore.cycles import DriveCycle
     from simcore.eco_velocity import eco_velocity
     from simcore.problem import TripProblem
-    from simcore.replan import charge_depletion_factor, plan_soc_reference, reachable_soc_reference
+    from simcore.replan import charge_depletion_factor
 
     o = ctx.opts
     leg_m = ctx.leg_length_m
@@ -541,10 +558,7 @@ def _rerouted(
     ).equivalence_factor
     timings["equivalence_factor"] = time.perf_counter() - t
     rest_m = road.length_m
-    ref_d = _reference_distances_m(0.0, rest_m)
-    ref = plan_soc_reference(pr, ref_d * pr.trip_distance_m / rest_m, cd)
-    lin_d = np.linspace(0.0, rest_m, REFERENCE_POINTS)
-    lin = reachable_soc_reference(pr, lin_d * pr.trip_distance_m / rest_m, from_step=0, soc_now=soc)
+    references = _soc_references(pr, cd, soc, 0.0, rest_m, scale=pr.trip_distance_m / rest_m)
     t = time.perf_counter()
     left = ctx.time_budget_s - time_s
     eco = eco_velocity(
@@ -580,13 +594,7 @@ def _rerouted(
             "rejoins_trip_at_m": boundary,
             "detour": "new",
         },
-        "soc_reference": {
-            "distance_m": [round(float(x), 1) for x in ref_d],
-            "soc": [round(float(x), 6) for x in ref],
-            "slope_per_km": float((ref[-1] - ref[0]) / max(rest_m, 1e-9) * 1000.0),
-            "kind": "plan",
-        },
-        "soc_reference_linear": _linear_reference_json(lin_d, lin),
+        **references,
         "equivalence_factor": cd.equivalence_factor,
         "within_all_electric_range": cd.within_all_electric_range,
         "schedule": {
