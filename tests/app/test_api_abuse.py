@@ -480,20 +480,27 @@ def test_get_elevation_within_its_limit_fits_a_url(client):
 
 @pytest.mark.slow
 def test_a_url_over_the_head_limit_is_a_problem_not_plain_text(guarded_server):
-    # 5,000 points (the old GET limit) is a 160 KB URL; this server takes 16 KB of head. Sent
-    # at once it reaches the app (414); sent slowly, h11's incomplete-head limit answers (400).
-    pts = "&".join(f"points=45.{i:04d},-122.6793" for i in range(5000))
-    head = f"GET /v1/elevation?{pts} HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\n".encode()
-    for chunks, status_, slug in (
-        ([], 414, "uri-too-long"),
-        ([head[i : i + 4096] for i in range(0, len(head), 4096)], 400, "malformed-request"),
+    # this server takes 16 KB of head. A complete head over it reaches the app (414): 800
+    # points, a 21 KB URL sent in one write (one loopback segment, so one read). 5,000 points
+    # (the old GET limit) is a 160 KB URL; sent slowly, h11's incomplete-head limit answers
+    # (400). (Sent in one write, 160 KB may still arrive in several reads, and then it is the
+    # 400 too: which one is up to the kernel, so each case sends what decides it.)
+    def head_of(n: int) -> bytes:
+        pts = "&".join(f"points=45.{i:04d},-122.6793" for i in range(n))
+        return f"GET /v1/elevation?{pts} HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\n".encode()
+
+    short, head = head_of(800), head_of(5000)
+    assert 16384 < len(short) < 32768
+    for first, chunks, status_, slug in (
+        (short, [], 414, "uri-too-long"),
+        (
+            head[:4096],
+            [head[i : i + 4096] for i in range(4096, len(head), 4096)],
+            400,
+            "malformed-request",
+        ),
     ):
-        raw = raw_request(
-            guarded_server.port,
-            head if not chunks else chunks[0],
-            chunks[1:],
-            pause_s=0.01 if chunks else 0,
-        )
+        raw = raw_request(guarded_server.port, first, chunks, pause_s=0.01 if chunks else 0)
         status, headers, body = parse_response(raw)
         assert status == status_ and headers["content-type"] == PROBLEM
         p = json.loads(body)
