@@ -15,7 +15,7 @@ and mean grade, hence a wheel force :math:`F_k` (thesis eq. 3.1-3.4) and wheel p
 (thesis section 3.2: :math:`P_{wh} = P_{em} + P_{ice}`, :math:`P_{min} \le P_{em} \le P_{max}`).
 Braking steps have one control: the largest regeneration the rear motor (its axle's share of
 the braking force), the BAS (front share) and the battery can take, the rest by friction
-brakes. At standstill the engine is off and the battery feeds only the accessories.
+brakes; a machine whose losses would exceed what it recovers stays off (friction instead). At standstill the engine is off and the battery feeds only the accessories.
 
 This module precomputes, once per trip, what every strategy needs at each step (the
 :class:`CandidateTable`: for each feasible control candidate the fuel rate, the battery
@@ -231,7 +231,11 @@ def braking_flows(
     r"""Power flows of a braking step (``p_wheel <= 0``, no fuel).
 
     The rear motor regenerates its axle's share of the braking power (``rear_brake_fraction``)
-    up to its torque/power limits. The belted starter-alternator (BAS) sits on the engine's
+    up to its torque/power limits, when that returns energy to the bus: where its map's
+    electrical power at that torque is :math:`P_{elec}(\omega_m, T_m) \ge 0` (at low speed
+    and light braking the machine's losses exceed the shaft power it would recover, so
+    "regenerating" would discharge the battery), the controller leaves it off and the
+    friction brakes take the rear share (issue #23 item 6). The belted starter-alternator (BAS) sits on the engine's
     crankshaft (thesis Fig. 3.1, section 1.1.2: the ISA is "used only for starting the engine
     and the regenerative braking on the front axle"), so it turns only when the engine does:
     to regenerate the front share, the clutch closes and the front wheels turn the engine,
@@ -268,9 +272,15 @@ def braking_flows(
         if -t_m > tmax:
             t_m = -tmax
         t_m *= regen_scale
+        p_elec = motor_input_power_w(pt, w_m, t_m)
+        if p_elec >= 0.0:
+            # the machine's losses exceed what it would recover: it would draw from the bus
+            # while braking, so the controller leaves it off and the friction brakes take
+            # the rear share (issue #23 item 6)
+            t_m = 0.0
+            p_elec = 0.0
         p_m = t_m * w_m
         p_rear = p_m / pt[L.REAR_GEAR_EFF]  # wheel power taken by the rear machine (<= 0)
-        p_elec = motor_input_power_w(pt, w_m, t_m)
         front_share = brake * (1.0 - pt[L.REAR_BRAKE_FRACTION])
         if pt[L.ENG_DISPLACEMENT_L] > 0.0 and pt[L.BAS_MAX_POWER_W] > 0.0:
             g, w_e = coupled_coast_gear(pt, w_wheel)
