@@ -10,6 +10,8 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
+from research.decompose import decomposition_section
+
 
 def _md_table(head: list[str], rows: list[list[Any]]) -> str:
     def f(v: Any) -> str:
@@ -377,6 +379,7 @@ def write_report(
     a(_fig(figs_rel, "fig4_21_cd_soc", "charge-depletion profiles") + "\n")
     a(_fig(figs_rel, "fig4_22_23_cd_co2", "CO2 by strategy") + "\n")
     a("**Against the thesis.** " + _cd_sentence(cd, fx, rh) + "\n")
+    a(decomposition_section(an))  # issue #23 item 8: research/decompose.py
 
     # ------------------------------------------------------------------ beyond
     a("## Beyond the thesis (its section 5.2 future work)\n")
