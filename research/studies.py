@@ -63,6 +63,10 @@ TRACE_TARGET_MI = 40.0  # recorded traces repeated to about this distance
 ROUTE_315 = "route:315_north"
 ROUTE_HILLY = "route:portland_council_crest"
 HORIZONS_THESIS_S = (0.0, 15.0, 30.0, 60.0, 90.0)
+#: The thesis's A-ECMS: eq. 4.7's update on eq. 4.6's linear reference. The strategies'
+#: defaults follow the road instead (issue #23 item 3, docs/VEHICLE.md); the reproduction
+#: keeps the thesis's law.
+THESIS_LAW: dict[str, Any] = {"soc_reference": "linear", "feedback": "eq47"}
 
 
 # --------------------------------------------------------------------------------------------
@@ -162,7 +166,7 @@ def gain_sweep_points(quick: bool = False) -> list[dict[str, Any]]:
         else (0.0, 0.1, 0.25, 0.5, 0.75, 1.0, 1.5, 2.0, 3.0, 4.0, 6.0, 8.0, 12.0, 16.0)
     )
     return [
-        point(study="gain_sweep", cycle=c, repeat=n, strategy="aecms", kp=k)
+        point(study="gain_sweep", cycle=c, repeat=n, strategy="aecms", kp=k, **THESIS_LAW)
         for c, n in GAIN_CYCLES.items()
         for k in kps
     ]
@@ -255,6 +259,7 @@ def horizon_sweep_points(quick: bool = False) -> list[dict[str, Any]]:
                     strategy="aecms_preview",
                     kp=2.0,
                     horizon_s=h,
+                    **THESIS_LAW,
                     **_trip_315(v),
                 )
             )
@@ -312,9 +317,9 @@ def horizon_sweep_analysis(rows: list[dict[str, Any]]) -> dict[str, Any]:
 
 CD_STRATEGIES: tuple[tuple[str, dict[str, Any]], ...] = (
     ("ev_cs", {"strategy": "ev_cs"}),
-    ("aecms", {"strategy": "aecms", "kp": 2.0}),
-    ("aecms_preview_30", {"strategy": "aecms_preview", "kp": 2.0, "horizon_s": 30.0}),
-    ("aecms_preview_60", {"strategy": "aecms_preview", "kp": 2.0, "horizon_s": 60.0}),
+    ("aecms", {"strategy": "aecms", "kp": 2.0, **THESIS_LAW}),
+    ("aecms_preview_30", {"strategy": "aecms_preview", "kp": 2.0, "horizon_s": 30.0, **THESIS_LAW}),
+    ("aecms_preview_60", {"strategy": "aecms_preview", "kp": 2.0, "horizon_s": 60.0, **THESIS_LAW}),
     ("dp", {"strategy": "dp"}),
 )
 
@@ -421,7 +426,7 @@ def noise_points(quick: bool = False) -> list[dict[str, Any]]:
     sigmas = (0.0, 1.0, 3.0) if quick else (0.0, 0.5, 1.0, 2.0, 3.0, 5.0)
     seeds = (0, 1) if quick else (0, 1, 2, 3, 4)
     horizons = (60.0,) if quick else (30.0, 60.0)
-    pts = [point(study="noise", strategy="aecms", kp=2.0, **_trip_315("dist"))]
+    pts = [point(study="noise", strategy="aecms", kp=2.0, **THESIS_LAW, **_trip_315("dist"))]
     for h in horizons:
         for s in sigmas:
             for seed in seeds if s > 0 else (0,):
@@ -433,6 +438,7 @@ def noise_points(quick: bool = False) -> list[dict[str, Any]]:
                         horizon_s=h,
                         preview_noise_std_mps=s,
                         seed=seed,
+                        **THESIS_LAW,
                         **_trip_315("dist"),
                     )
                 )

@@ -386,8 +386,13 @@ def adaptive_ecms(
     pdt: np.ndarray,
     start_g: float = 0.0,
     min_on: float = 0.0,
+    proportional: bool = False,
 ) -> tuple[np.ndarray, np.ndarray]:
     """A-ECMS loop; with a horizon (``h_end[k] > k``) the finite-horizon variant.
+
+    The factor's update is eq. 4.7, :math:`s_{k+1} = (s_k + s_{k-1})/2 + k_p e_k`, or with
+    ``proportional`` :math:`s_{k+1} = s_0 + k_p e_k` (no integration: the P term of the
+    SOC-feedback A-ECMS in Onori, Serrao & Rizzoni 2016, ch. 5), :math:`e_k` the (predicted) SOC error to the reference.
 
     ``ref_end[k]`` is the reference SOC at the end of the horizon that starts at sample k
     (at sample k itself without a horizon); ``h_end[k]`` the exclusive end step of the
@@ -436,7 +441,10 @@ def adaptive_ecms(
                     pfuel[m, jm], pdt[m], on_p, on_ps, pkind[m], pmotored[m]
                 )
                 soc_p = step_soc(pt, pkind[m], pbatt[m, jm], soc_p, pdt[m], soc_max)
-            s_new = 0.5 * (s + s_prev) + kp * (ref_end[k] - soc_p)
+            if proportional:
+                s_new = s0 + kp * (ref_end[k] - soc_p)
+            else:
+                s_new = 0.5 * (s + s_prev) + kp * (ref_end[k] - soc_p)
             if s_new < s_lo:
                 s_new = s_lo
             elif s_new > s_hi:

@@ -85,11 +85,18 @@ class AdaptiveOptions(StrategyOptions):
     engine_start_fuel_g: float | None = start_fuel_field()
     min_engine_on_s: float = min_on_field()
     soc_reference: Literal["linear", "energy", "dp"] = Field(
-        "linear",
+        "dp",
         description="the SOC reference the feedback follows: linear (thesis eq. 4.6, linear "
         "in distance), energy (by the predicted battery energy along the route), dp (the DP "
         "plan's SOC path on the predicted drive); measurements and the choice of default: "
         "docs/VEHICLE.md, 'A-ECMS SOC references'",
+    )
+
+    feedback: Literal["eq47", "proportional"] = Field(
+        "eq47",
+        description="the factor's update: eq47 (thesis eq. 4.7, s = mean of the last two + "
+        "kp x SOC error, which integrates the error) or proportional (s = s0 + kp x SOC error; "
+        "Onori, Serrao & Rizzoni 2016, ch. 5); docs/VEHICLE.md, 'A-ECMS SOC references'",
     )
 
     @model_validator(mode="after")

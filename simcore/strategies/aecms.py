@@ -9,10 +9,14 @@ At each sample :math:`k` at which the vehicle moves (a step with speed > 0), onc
 
 and :math:`s_{k+1}` is used over the step :math:`k \to k+1` (ECMS choice of eq. 4.4 without
 the penalty weight; the SOC window is a hard constraint). While the vehicle stands still
-:math:`s` is held. :math:`SOC_{ref}` is linear in distance from ``soc_init`` to ``soc_min``
-over the trip (eq. 4.6, :meth:`simcore.simulate.TripProblem.soc_ref`) by default;
-``soc_reference`` = ``"energy"`` or ``"dp"`` follows the road instead
-(:mod:`simcore.strategies._reference`; measured in docs/VEHICLE.md, "A-ECMS SOC references").
+:math:`s` is held. In the thesis :math:`SOC_{ref}` is linear in distance from ``soc_init`` to
+``soc_min`` over the trip (eq. 4.6, ``soc_reference="linear"``); ``"energy"`` or ``"dp"``
+follows the road instead (:mod:`simcore.strategies._reference`). The defaults (issue #23
+item 3, measured in docs/VEHICLE.md, "A-ECMS SOC references") are ``"dp"`` with the
+proportional law :math:`s_{k+1} = s_0 + k_p (SOC_{ref}(k) - SOC(k))` at kp = 40 for plain
+A-ECMS (eq. 4.7 integrates the error and swings the factor on hills), and ``"dp"`` with
+eq. 4.7 at kp = 2 for the finite-horizon variant; ``feedback="eq47", kp=2,
+soc_reference="linear"`` is the thesis's.
 
 Averaging the last two factors keeps the level, so the law integrates the SOC error: a trip
 that stays below the reference makes battery energy ever dearer. :math:`s_0 = s_{-1}` is the
@@ -37,8 +41,10 @@ Thesis eq. 4.6-4.7, section 4.3 and 4.3.2 (kp = 2); C. Musardo, G. Rizzoni, B. S
 from __future__ import annotations
 
 import time
+from typing import Literal
 
 import numpy as np
+from pydantic import Field
 
 from simcore.problem import StrategyResult, TripProblem, replay
 from simcore.strategies._kernels import (
@@ -51,9 +57,33 @@ from simcore.strategies._options import AdaptiveOptions
 from simcore.strategies._reference import soc_reference_by_sample
 from simcore.strategies.base import OptionsHolder, register
 
+#: The default gain of the proportional law [-]: measured on the six trips of
+#: docs/VEHICLE.md ("A-ECMS SOC references"), kp 20-120 with the dp reference. 30-120 meet
+#: issue #23's target (within 0.02 of the floor, below ev_cs) on all six, 20 does not
+#: (Portland); their summed CO2 differs by 0.5 %, and 40 sits near the low (calmer) end.
+KP_PROPORTIONAL = 40.0
+
 
 class AecmsOptions(AdaptiveOptions):
-    """Options of :class:`Aecms` (the shared SOC-feedback options)."""
+    """Options of :class:`Aecms`: the shared SOC-feedback options, road-aware defaults.
+
+    Issue #23 item 3: the DP plan's SOC path as the reference and the proportional law at
+    kp = 40; the thesis's A-ECMS is ``soc_reference="linear", feedback="eq47", kp=2``.
+    """
+
+    kp: float = Field(
+        KP_PROPORTIONAL,
+        ge=0.0,
+        le=1000.0,
+        description="SOC feedback gain [-] (eq47: thesis 2; proportional: default 40, measured "
+        "in docs/VEHICLE.md)",
+    )
+    feedback: Literal["eq47", "proportional"] = Field(
+        "proportional",
+        description="the factor's update: eq47 (thesis eq. 4.7, s = mean of the last two + "
+        "kp x SOC error, which integrates the error) or proportional (s = s0 + kp x SOC error; "
+        "Onori, Serrao & Rizzoni 2016, ch. 5); docs/VEHICLE.md, 'A-ECMS SOC references'",
+    )
 
 
 @register
@@ -117,6 +147,7 @@ class Aecms(OptionsHolder):
             dt,
             start_g,
             o.min_engine_on_s,
+            o.feedback == "proportional",
         )
         opts = self.options()
         opts["equivalence_factor"] = s0

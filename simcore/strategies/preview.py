@@ -197,6 +197,7 @@ class AecmsPreview(OptionsHolder):
             prev.steps.dt_s,
             start_g,
             o.min_engine_on_s,
+            o.feedback == "proportional",
         )
         opts = self.options()
         opts["equivalence_factor"] = s0

@@ -68,3 +68,20 @@ def test_preview_with_the_dp_reference_depletes_on_a_hill():
     assert dpr.soc_final <= p.soc_min + 0.01 < lin.soc_final
     assert dpr.co2.co2_g < lin.co2.co2_g
     assert dpr.soc_floor_violation_steps == 0
+
+
+@pytest.mark.parametrize("strategy", ["aecms", "aecms_preview"])
+def test_the_defaults_deplete_on_a_hill_and_beat_ev_cs(strategy):
+    """Issue #23 item 3's target for the defaults (docs/VEHICLE.md, 'A-ECMS SOC references'),
+    on the hill above: within 0.02 of the floor and not above ev_cs; the thesis's law on
+    eq. 4.6 (kp = 2) is the contrast."""
+    c = load_cycle("udds")
+    g = np.where(np.arange(c.time_s.size) < c.time_s.size // 2, 0.03, 0.0)
+    p = TripProblem.create(DriveCycle("hill", c.time_s, c.speed_mps, g).round_trip().repeat(3))
+    ev_cs = get_strategy("ev_cs").solve(p)
+    got = get_strategy(strategy).solve(p)
+    assert got.soc_final <= p.soc_min + 0.02
+    assert got.co2.co2_g <= ev_cs.co2.co2_g
+    assert got.soc_floor_violation_steps == 0
+    thesis = get_strategy(strategy, soc_reference="linear", feedback="eq47", kp=2.0).solve(p)
+    assert thesis.soc_final > got.soc_final

@@ -67,7 +67,7 @@ def test_contract_over_registry(problem_name, request):
 
 
 def test_preview_t0_equals_aecms_step_for_step(udds6):
-    a = get_strategy("aecms", kp=2.0).solve(udds6)
+    a = get_strategy("aecms", kp=2.0, feedback="eq47").solve(udds6)
     b = get_strategy("aecms_preview", horizon_s=0.0, kp=2.0).solve(udds6)
     np.testing.assert_array_equal(a.steps["rear_power_w"], b.steps["rear_power_w"])
     np.testing.assert_array_equal(a.soc, b.soc)
@@ -79,7 +79,11 @@ def test_aecms_mse_falls_as_kp_rises(problem_name, request):
     """Thesis figs. 4.16-4.17: higher gain tracks SOC_ref more closely (kp 0.1 .. 16, a decade
     and more on each side of the knee)."""
     problem = request.getfixturevalue(problem_name)
-    mse = [get_strategy("aecms", kp=kp).solve(problem).soc_ref_mse for kp in (0.1, 1.0, 4.0, 16.0)]
+    thesis = {"soc_reference": "linear", "feedback": "eq47"}  # eq. 4.6-4.7, not the defaults
+    mse = [
+        get_strategy("aecms", kp=kp, **thesis).solve(problem).soc_ref_mse
+        for kp in (0.1, 1.0, 4.0, 16.0)
+    ]
     # Between neighbouring gains a factor of 2 apart the MSE is not monotone (docs/REPRODUCTION.md's
     # gain sweep: UDDS x6 2.0e-4 at kp 0.25, 3.9e-4 at 0.5 since the BAS regenerates only with
     # the engine turning, issue 11 item 6), so the trend is tested over steps of 4-10x in kp.
