@@ -58,8 +58,12 @@ def test_short_roads_converge_to_a_4x_finer_grid(veh, make):
     assert fine.time_budget_met and solved.time_budget_met
     assert solved.trip_time_s <= budget + 1e-9
     assert abs(solved.co2_model_g / fine.co2_model_g - 1.0) <= 0.005
-    # the default grid alone is not converged here (what the refinement is for)
-    assert default_grid.co2_model_g / fine.co2_model_g - 1.0 > 0.008
+    # the default grid alone is not converged on the hill (what the refinement is for). On the
+    # stop road it was (+0.8 % and more) until issue #23 item 6: the light-braking steps the
+    # coarse grid sampled paid the rear machine's no-load loss; now they cost the accessories
+    # alone and the default grid comes within 0.03 % there.
+    if make is hill_road:
+        assert default_grid.co2_model_g / fine.co2_model_g - 1.0 > 0.008
 
 
 def test_long_roads_keep_the_default_grid():

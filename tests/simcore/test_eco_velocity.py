@@ -73,10 +73,23 @@ def test_flat_cruise_is_the_steady_optimum_from_an_independent_scan(veh):
     mid = (res.distance_m >= 5_000) & (res.distance_m <= 15_000)
     d, v = res.distance_m[mid], res.speed_mps[mid]
     dt = 2 * np.diff(d) / (v[:-1] + v[1:])
-    # the cruise may pulse and glide (the engine is more efficient at higher load); its mean
-    # speed is the steady optimum's and it stays near it
-    assert abs(np.diff(d).sum() / dt.sum() - v_star) <= 0.5
-    assert np.all(np.abs(v - v_star) <= 1.0)
+    # The cruise pulses and glides between neighbouring grid states (the engine is more
+    # efficient at higher load). Since issue #23 item 6 a glide whose wheel power is slightly
+    # negative costs only the accessories (the rear machine stays off instead of paying its
+    # no-load loss), so gliding pays and the mean speed is no longer the steady optimum's
+    # (measured 9.3 against 10.5 m/s). Checked instead against the same independent scan: the
+    # DP's own profile, each segment costed by the scan at its mean speed and acceleration,
+    # is no dearer per metre than the steady optimum, and it stays near its mean.
+    mass = veh.mass_kg
+    v_seg = 0.5 * (v[:-1] + v[1:])
+    acc = np.diff(0.5 * v * v) / np.diff(d)
+    cost_g = 0.0
+    for vs, a_s, ds_m, dts in zip(v_seg, acc, np.diff(d), dt, strict=True):
+        f = float(road_load_force_n(veh, np.array([vs]), np.array([0.0]), np.array([0.0]))[0])
+        cost_g += scan_rate_g_s(veh, vs, (f + mass * a_s) * vs) * dts
+    assert cost_g / np.diff(d).sum() <= per_m.min() * (1.0 + 1e-3)
+    v_mean = np.diff(d).sum() / dt.sum()
+    assert np.all(np.abs(v - v_mean) <= 1.0)
     # and, evaluated segment by segment with the scan (not the DP's cost surface), it costs no
     # more per metre than the best steady speed (0.5 % for the 1 kW power grid of the surface)
     vm = 0.5 * (v[:-1] + v[1:])
@@ -279,7 +292,10 @@ def test_standing_costs_the_accessories_from_the_battery(veh):
     """The zero-power point (standing) against the battery's own terminal equation: the
     accessories' power P drawn at the window's mid OCV, I = (V - sqrt(V^2 - 4 R P)) / 2R,
     priced at s V I / Q_lhv; and it is the cheap singular point the surface steps around
-    (its neighbours at +-1 W carry the machines' low-torque losses)."""
+    (its traction neighbour at +500 W carries the machines' low-torque losses; its braking
+    neighbour at -500 W costs the accessories alone: at that light braking the rear machine
+    would draw from the bus, so it stays off, issue #23 item 6, and the front share is below
+    the engine's drag, so the BAS does not turn)."""
     s = 2.3
     voc = float(np.interp(0.5 * (veh.soc_min + veh.soc_max), veh.ocv_soc, veh.ocv_v))
     r = veh.r_discharge_ohm
@@ -290,7 +306,8 @@ def test_standing_costs_the_accessories_from_the_battery(veh):
     v_axis, p_axis, surface, _ = E.cost_surface(veh, s, speed_max_mps=20.0, power_min_w=-50e3)
     assert not np.any(p_axis == 0.0)  # the axis steps around P = 0
     j = int(np.searchsorted(p_axis, 0.0))
-    assert np.all(surface[: int(20 / 0.5), j - 1 : j + 1] > 1.4 * rate)
+    assert np.all(surface[: int(20 / 0.5), j] > 1.4 * rate)
+    np.testing.assert_allclose(surface[: int(20 / 0.5), j - 1], rate, rtol=1e-9)
 
 
 def test_coarsened_road_keeps_every_limit_stop_and_the_mean_grade(veh):
