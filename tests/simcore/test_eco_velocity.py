@@ -68,7 +68,6 @@ def test_flat_cruise_is_the_steady_optimum_from_an_independent_scan(veh):
         p = float(road_load_force_n(veh, np.array([v]), np.array([0.0]), np.array([0.0]))[0]) * v
         per_m.append(scan_rate_g_s(veh, v, p) / v)
     per_m = np.array(per_m)
-    v_star = float(speeds[np.argmin(per_m)])
     res = E.eco_velocity(flat_road(20_000.0), veh, equivalence_factor=S_FACTOR)
     mid = (res.distance_m >= 5_000) & (res.distance_m <= 15_000)
     d, v = res.distance_m[mid], res.speed_mps[mid]
@@ -84,7 +83,7 @@ def test_flat_cruise_is_the_steady_optimum_from_an_independent_scan(veh):
     v_seg = 0.5 * (v[:-1] + v[1:])
     acc = np.diff(0.5 * v * v) / np.diff(d)
     cost_g = 0.0
-    for vs, a_s, ds_m, dts in zip(v_seg, acc, np.diff(d), dt, strict=True):
+    for vs, a_s, dts in zip(v_seg, acc, dt, strict=True):
         f = float(road_load_force_n(veh, np.array([vs]), np.array([0.0]), np.array([0.0]))[0])
         cost_g += scan_rate_g_s(veh, vs, (f + mass * a_s) * vs) * dts
     assert cost_g / np.diff(d).sum() <= per_m.min() * (1.0 + 1e-3)
