@@ -14,6 +14,7 @@ import math
 import numpy as np
 import pytest
 
+import simcore.eco_velocity.solve as ES  # the module whose TUBE_MIN_CELLS the solver reads
 from simcore import _eco_kernels as K
 from simcore import eco_velocity as E
 from simcore.powertrain import N_FLOW, _rear_limits_w, braking_flows, powertrain_of, traction_flows
@@ -363,9 +364,9 @@ def test_tube_finds_the_whole_grids_profile(veh):
     fast = E.eco_velocity(road, veh, tube_j_per_kg=None, **kw).min_time_s
     for budget in (None, 1.1 * fast):
         whole = E.eco_velocity(road, veh, tube_j_per_kg=None, time_budget_s=budget, **kw)
-        E_tube_min = E.TUBE_MIN_CELLS
+        E_tube_min = ES.TUBE_MIN_CELLS
         try:
-            E.TUBE_MIN_CELLS = 0  # this road is small enough for the whole grid by default
+            ES.TUBE_MIN_CELLS = 0  # this road is small enough for the whole grid by default
             tube = E.eco_velocity(road, veh, time_budget_s=budget, **kw)
             # centred on a given profile (a re-plan's: the plan's own) there is no coarse solve
             given = E.eco_velocity(
@@ -385,7 +386,7 @@ def test_tube_finds_the_whole_grids_profile(veh):
                 **kw,
             )
         finally:
-            E.TUBE_MIN_CELLS = E_tube_min
+            ES.TUBE_MIN_CELLS = E_tube_min
         assert given.options["tube_centre"] == "given" and given.options["coarse_solves"] == 0
         assert given.co2_model_g == pytest.approx(whole.co2_model_g, rel=1e-4)
         assert far.options.get("tube_centre") != "given" and far.options["coarse_solves"] > 0
@@ -401,14 +402,14 @@ def test_tube_finds_the_whole_grids_profile(veh):
 
 def test_a_tube_too_narrow_widens(veh):
     road = flat_road(4_000.0, cap_mps=25.0, stops=(2_000.0,), step_m=10.0)
-    saved = E.TUBE_MIN_CELLS
+    saved = ES.TUBE_MIN_CELLS
     try:
-        E.TUBE_MIN_CELLS = 0
+        ES.TUBE_MIN_CELLS = 0
         res = E.eco_velocity(
             road, veh, equivalence_factor=S_FACTOR, kinetic_step_j_per_kg=1.25, tube_j_per_kg=0.5
         )
     finally:
-        E.TUBE_MIN_CELLS = saved
+        ES.TUBE_MIN_CELLS = saved
     whole = E.eco_velocity(
         road, veh, equivalence_factor=S_FACTOR, kinetic_step_j_per_kg=1.25, tube_j_per_kg=None
     )
