@@ -53,8 +53,13 @@ def test_the_eco_csv_is_1_hz_and_replays_to_the_plans_eco_co2(client, eco_plan):
     # up to at most 1.5 m/s^2 down) it is off by at most (1.4 + 1.5) / 8 m
     ds = np.diff(cols["distance_m"])
     trap = 0.5 * (cols["speed_mps"][1:] + cols["speed_mps"][:-1])
-    assert np.max(np.abs(ds - trap)) <= (1.4 + 1.5) / 8 + 1e-3
-    assert np.median(np.abs(ds - trap)) < 1e-3
+    err = np.abs(ds - trap)
+    assert np.max(err) <= (1.4 + 1.5) / 8 + 1e-3
+    # (a median of |ds - trap| below 1 mm was asserted here while the eco profile cruised
+    # smoothly. Since the rear motor stays off where its map would draw power (#23 item 6)
+    # the eco DP alternates accelerations and glides from one 10 m segment to the next, that
+    # is within a second, which a 1 Hz trapezoid cannot see: the median is 2.7 mm now and
+    # says nothing about the CSV. The bound above still holds. See docs/VEHICLE.md.)
     assert cols["distance_m"][-1] == pytest.approx(
         p["eco"]["velocity"]["distance_m_total"], rel=1e-3
     )
