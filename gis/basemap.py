@@ -14,12 +14,12 @@ where they are (issue #26):
 * one ``outline`` feature: the rectangle ``bounds_deg`` in which a plan's points may lie.
 
 Built once per road file and cached on disk beside the graph (:func:`gis.cache.save_arrays`,
-key ``basemap-v2``, the gzip-compressed GeoJSON as bytes), so it is ready when a region is
+key ``basemap-v3``, the gzip-compressed GeoJSON as bytes), so it is ready when a region is
 added and after a restart.
 
-Not vector tiles: the whole region is one GeoJSON document (Columbus: about 0.4 MB gzip) that
-the page draws with Leaflet and labels on a canvas; a region much larger than a city would
-want tiles.
+The same features are cut into vector tiles by :mod:`gis.tiles` for the page's MapLibre
+map; this GeoJSON document (Columbus: about 0.4 MB gzip) is what the page draws with Leaflet,
+labels on a canvas, where the browser has no WebGL.
 """
 
 from __future__ import annotations
@@ -38,7 +38,7 @@ if TYPE_CHECKING:
     from gis.graph import RoadGraph
     from gis.regions import Region
 
-BASEMAP_VERSION = 2
+BASEMAP_VERSION = 3  # 3: unsorted files sorted before the area assembly
 #: Douglas-Peucker tolerance of label lines and areas [m].
 TOLERANCE_M = 5.0
 #: Areas smaller than this [m^2] are left out (a pond in a back yard).
@@ -151,14 +151,44 @@ def label_features(graph: RoadGraph, tolerance_m: float = TOLERANCE_M) -> list[d
 def read_areas(path: str | Path) -> list[tuple[str, str, bytes]]:
     """Water and park areas and named river lines of an OSM file: ``(layer, name, wkb)``.
 
-    Geometries are WKB in lon/lat [deg]: pyosmium's area assembly (closed ways and
-    multipolygon relations); a file it cannot assemble (ids out of order, as in the bundled
-    Columbus extract) is read again taking closed ways only, so its multipolygons are missed.
+    Geometries are WKB in lon/lat [deg], from pyosmium's area assembly (closed ways and
+    multipolygon relations). The assembly needs the file sorted by type and id (libosmium
+    stops with "Way IDs out of order" otherwise, as on the bundled Columbus extract): an
+    unsorted file is sorted first (:func:`sort_osm`, into a temporary file) and assembled
+    again. Only a file that still cannot be assembled is read for its closed ways alone.
     """
+    import tempfile
+
     try:
         return _read(path, areas=True)
-    except RuntimeError:
-        return _read(path, areas=False)
+    except RuntimeError as exc:
+        if "out of order" not in str(exc):
+            raise
+    with tempfile.TemporaryDirectory(prefix="phev-osm-sort-") as tmp:
+        ordered = sort_osm(path, Path(tmp) / "sorted.osm.pbf")
+        try:
+            return _read(ordered, areas=True)
+        except RuntimeError:
+            return _read(path, areas=False)
+
+
+def sort_osm(path: str | Path, out: str | Path) -> Path:
+    """Write the OSM file ``path`` sorted (nodes, ways, relations, each by id) to ``out``.
+
+    pyosmium's :class:`osmium.MergeInputReader` reads the file into memory and hands its
+    objects on in order (as ``osmium sort`` does); duplicates are dropped (``simplify``).
+    Columbus (110,560 nodes, 15,503 ways): about 5 s on a loaded machine.
+    """
+    import osmium
+
+    reader = osmium.MergeInputReader()
+    reader.add_file(str(path))
+    writer = osmium.WriteHandler(str(out))
+    try:
+        reader.apply(writer, simplify=True)
+    finally:
+        writer.close()
+    return Path(out)
 
 
 def _layer(tags: Any) -> str:

@@ -664,9 +664,11 @@ def add_region(
     )
     from gis.basemap import basemap_gzip
     from gis.places import place_index
+    from gis.tiles import region_tiles
 
-    place_index(region)  # the place search and the labelled basemap, built now and cached
-    basemap_gzip(region)
+    place_index(region)  # the place search, the labelled basemap and its vector tiles,
+    basemap_gzip(region)  # built now and cached
+    region_tiles(region)
     report = {
         "name": name,
         "folder": str(final),

@@ -35,6 +35,7 @@ router = APIRouter(responses={k: ERRORS[k] for k in (404, 422, 500)})
 
 STATIC = Path(__file__).resolve().parents[1] / "static"
 LEAFLET_VERSION = "1.9.4"
+MAPLIBRE_VERSION = "5.24.2"
 REDOC_LOGO_REMOTE = "https://cdn.redoc.ly/redoc/logo-mini.svg"
 REDOC_LOGO_LOCAL = "/static/vendor/redoc/logo-mini.svg"
 ROAD_TOLERANCE_M = 5.0
@@ -83,6 +84,7 @@ async def index(svc: ServicesDep) -> HTMLResponse:
             eco_available="eco_velocity" in fields,
             attribution=attribution,
             leaflet_version=LEAFLET_VERSION,
+            maplibre_version=MAPLIBRE_VERSION,
         )
     )
     return HTMLResponse(html)
@@ -199,6 +201,12 @@ async def get_region_basemap(
     from the region's own OpenStreetMap file, and the region's outline. Built when the region
     is first loaded and cached on disk beside its graph. Sent gzip compressed to clients that
     accept it."""
+    _known_region(name)
+    packed, tag = await run_in_threadpool(_basemap, name)
+    return _geojson_response(request, tag, packed, lambda: gzip.decompress(packed))
+
+
+def _known_region(name: str) -> None:
     from gis.regions import list_regions
 
     if name not in list_regions():
@@ -208,8 +216,104 @@ async def get_region_basemap(
             "Unknown region",
             f"unknown region {name!r}; known: {', '.join(sorted(list_regions()))}",
         )
-    packed, tag = await run_in_threadpool(_basemap, name)
-    return _geojson_response(request, tag, packed, lambda: gzip.decompress(packed))
+
+
+def _tileset(name: str):
+    from gis.regions import load_region
+    from gis.tiles import region_tiles
+
+    region = load_region(name)
+    with _roads_lock:
+        return region, region_tiles(region)
+
+
+@router.get(
+    "/v1/regions/{name}/tiles.json",
+    tags=["catalogue"],
+    summary="A region's vector tiles (TileJSON 3.0.0)",
+    operation_id="get_region_tilejson",
+    responses={200: {"description": "TileJSON 3.0.0: tile URL template, zooms, bounds, layers"}},
+)
+async def get_region_tilejson(
+    name: Annotated[str, PathParam(max_length=100)], request: Request
+) -> dict[str, Any]:
+    """Where the region's Mapbox Vector Tiles are and what they hold, for a map library
+    (the plan page's MapLibre map): layers ``roads`` (``class``), ``names`` (``class``,
+    ``name``), ``water``, ``waterway``, ``park`` (``name``) and ``outline``. The tiles are cut
+    from the region's own OpenStreetMap data when the region is built, and cached."""
+    from gis.basemap import busiest_point
+    from gis.tiles import LAYERS
+
+    _known_region(name)
+    region, ts = await run_in_threadpool(_tileset, name)
+    base = str(request.base_url).rstrip("/")
+    centre = busiest_point(region.graph)
+    return {
+        "tilejson": "3.0.0",
+        "name": name,
+        "scheme": "xyz",
+        "tiles": [f"{base}/v1/regions/{name}/tiles/{{z}}/{{x}}/{{y}}.pbf"],
+        "minzoom": ts.min_zoom,
+        "maxzoom": ts.max_zoom,
+        "bounds": list(ts.bounds_deg),
+        "center": [centre[0], centre[1], 14],
+        "attribution": region.attribution,
+        "vector_layers": [{"id": k, "fields": v} for k, v in LAYERS.items()],
+        "tiles_count": int(ts.keys.size),
+        "tiles_bytes": ts.n_bytes,
+    }
+
+
+@router.get(
+    "/v1/regions/{name}/tiles/{z}/{x}/{y}.pbf",
+    tags=["catalogue"],
+    summary="One vector tile of a region (Mapbox Vector Tile 2.1)",
+    operation_id="get_region_tile",
+    response_class=Response,
+    responses={
+        200: {
+            "description": "The tile (empty where the region has nothing in it)",
+            "content": {"application/vnd.mapbox-vector-tile": {}},
+        },
+        304: {"description": "Not modified (`If-None-Match` matched the `ETag`)"},
+    },
+)
+async def get_region_tile(
+    name: Annotated[str, PathParam(max_length=100)],
+    z: Annotated[int, PathParam(ge=0, le=30)],
+    x: Annotated[int, PathParam(ge=0)],
+    y: Annotated[int, PathParam(ge=0)],
+    request: Request,
+) -> Response:
+    """Tile ``z/x/y`` of the XYZ Web Mercator grid (y from the north), zooms as
+    ``tiles.json`` gives them (deeper zooms are drawn by scaling the deepest tiles)."""
+    from gis.tiles import TILES_VERSION
+
+    _known_region(name)
+    if x >= 1 << z or y >= 1 << z:
+        raise ApiProblem(
+            404,
+            "unknown-tile",
+            "No such tile",
+            f"tile {z}/{x}/{y} is off the grid: x and y run from 0 to {(1 << z) - 1} at zoom {z}",
+        )
+    region, ts = await run_in_threadpool(_tileset, name)
+    if not ts.min_zoom <= z <= ts.max_zoom:
+        raise ApiProblem(
+            404,
+            "unknown-tile",
+            "No such tile",
+            f"the tiles of {name!r} are cut for zooms {ts.min_zoom} to {ts.max_zoom}, not {z}",
+        )
+    tag = http_cache.etag("tile", name, region.graph.source_sha256, TILES_VERSION, z, x, y)
+    if http_cache.matches(request, tag):
+        return http_cache.not_modified(tag, http_cache.RENDERED, vary="Accept-Encoding")
+    headers = http_cache.cache_headers(tag, http_cache.RENDERED, vary="Accept-Encoding")
+    data = ts.get(z, x, y)
+    if data and "gzip" in request.headers.get("accept-encoding", "").lower():
+        headers["Content-Encoding"] = "gzip"
+        data = gzip.compress(data, 6)
+    return Response(data, media_type="application/vnd.mapbox-vector-tile", headers=headers)
 
 
 #: Plans on the recent-plans page.
@@ -268,6 +372,26 @@ async def redoc_bundle() -> Response:
         _redoc_bundle(),
         media_type="text/javascript",
         headers={"Cache-Control": http_cache.RENDERED},
+    )
+
+
+#: The map worker's own policy: a worker runs under the CSP its script is served with, and
+#: this one fetches the region's tiles from this server and nothing else.
+MAP_WORKER_CSP = "default-src 'none'; connect-src 'self'"
+
+
+@lru_cache(maxsize=1)
+def _map_worker() -> bytes:
+    return (STATIC / "vendor" / "maplibre" / "maplibre-gl-csp-worker.js").read_bytes()
+
+
+@router.get("/map-assets/maplibre-gl-csp-worker.js", include_in_schema=False)
+async def map_worker() -> Response:
+    """MapLibre's worker script (vendored), with a policy that lets it fetch tiles here."""
+    return Response(
+        _map_worker(),
+        media_type="text/javascript",
+        headers={"Cache-Control": http_cache.RENDERED, "Content-Security-Policy": MAP_WORKER_CSP},
     )
 
 

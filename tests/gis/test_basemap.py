@@ -88,3 +88,66 @@ def test_busiest_point_is_where_named_roads_are(andorra):
         return int(np.count_nonzero(d < 400))
 
     assert near(lon, lat) > near(0.5 * (lo0 + lo1), 0.5 * (la0 + la1))
+
+
+def _unsorted_lake_osm(path) -> None:
+    """A lake with an island as a multipolygon relation, its ways and nodes out of id order
+    (as in the bundled Columbus extract), in OSM XML."""
+    outer = [(1, 0.0, 0.0), (2, 0.0, 0.01), (3, 0.01, 0.01), (4, 0.01, 0.0)]
+    inner = [(5, 0.004, 0.004), (6, 0.004, 0.006), (7, 0.006, 0.006), (8, 0.006, 0.004)]
+    nodes = "".join(
+        f'<node id="{i}" version="1" lat="{40 + la}" lon="{-83 + lo}"/>'
+        for i, lo, la in reversed(outer + inner)
+    )
+    ways = (
+        '<way id="30" version="1"><nd ref="5"/><nd ref="6"/><nd ref="7"/><nd ref="8"/>'
+        '<nd ref="5"/></way>'
+        '<way id="20" version="1"><nd ref="3"/><nd ref="4"/><nd ref="1"/></way>'
+        '<way id="10" version="1"><nd ref="1"/><nd ref="2"/><nd ref="3"/></way>'
+    )
+    rel = (
+        '<relation id="7" version="1"><member type="way" ref="20" role="outer"/>'
+        '<member type="way" ref="10" role="outer"/><member type="way" ref="30" role="inner"/>'
+        '<tag k="type" v="multipolygon"/><tag k="natural" v="water"/>'
+        '<tag k="name" v="Test Lake"/></relation>'
+    )
+    path.write_text(
+        f'<?xml version="1.0" encoding="UTF-8"?><osm version="0.6">{nodes}{ways}{rel}</osm>'
+    )
+
+
+def test_multipolygons_of_an_unsorted_file_are_assembled(tmp_path):
+    import pytest
+    import shapely
+
+    from gis.basemap import _read, read_areas
+
+    path = tmp_path / "lake.osm"
+    _unsorted_lake_osm(path)
+    with pytest.raises(RuntimeError, match="out of order"):
+        _read(path, areas=True)  # what the region build met on Columbus
+    areas = read_areas(path)
+    lakes = [shapely.from_wkb(w) for layer, name, w in areas if name == "Test Lake"]
+    assert [layer for layer, name, _ in areas] == ["water"] and len(lakes) == 1
+    poly = lakes[0].geoms[0]
+    assert len(poly.interiors) == 1  # the island is a hole
+    # area in deg^2: the 0.01 x 0.01 square less the 0.002 x 0.002 island
+    assert abs(lakes[0].area - (0.01**2 - 0.002**2)) < 1e-12
+
+
+def test_columbus_has_its_lakes_and_parks(columbus):
+    """Named water and parks of the Columbus extract (OSM closed ways: Mirror Lake on the Ohio
+    State campus, Schiller Park in German Village, the Scioto River's banks). Its 25
+    multipolygon relations are strays whose member ways are not in the extract, so sorting
+    the file lets the assembly run but adds no area there."""
+    gj = build_basemap(
+        columbus.graph, columbus.bounds_deg, columbus.attribution, columbus.road_path
+    )
+    named = {(f["properties"]["layer"], f["properties"]["name"]) for f in gj["features"]}
+    assert ("water", "Mirror Lake") in named
+    assert ("park", "Schiller Park") in named
+    assert ("water", "Scioto River") in named
+    mirror = next(f for f in gj["features"] if f["properties"]["name"] == "Mirror Lake")
+    lon, lat = np.array(mirror["geometry"]["coordinates"][0][0]).mean(axis=0)
+    # Mirror Lake lies on the Ohio State campus, at 39 deg 59' 55" N, 83 deg 0' 52" W
+    assert abs(lat - 39.9986) < 0.002 and abs(lon + 83.0144) < 0.002, (lat, lon)

@@ -16,7 +16,7 @@
     minor: { color: "#c4c4c4", weight: 0.9 }, service: { color: "#d9d9d9", weight: 0.6 },
   };
   const state = { origin: null, destination: null, via: [], plan: null };
-  let map, roadsLayer, routeLayer, svgRenderer, areaLayer, labelLayer, markers = [];
+  let map, roadsLayer, routeLayer, svgRenderer, areaLayer, labelLayer, glBasemap, markers = [];
   const pointNames = { origin: "", destination: "", via: [] };
 
   function setStatus(text, isError) {
@@ -96,8 +96,10 @@
     const opt = regionSel.selectedOptions[0];
     map.attributionControl.setPrefix('<a href="https://leafletjs.com" title="A JavaScript library for interactive maps">Leaflet</a>');
     if (roadsLayer) { roadsLayer.remove(); roadsLayer = null; }
+    if (glBasemap) { glBasemap.layer.remove(); glBasemap = null; }
     map.fitBounds(regionBounds());
     setStatus(`Loading the roads of ${name}…`);
+    if (await loadVector(name, opt)) return;
     try {
       const r = await fetch(`/v1/regions/${encodeURIComponent(name)}/roads.geojson`);
       if (!r.ok) throw new Error(`roads: HTTP ${r.status}`);
@@ -109,13 +111,61 @@
       }).addTo(map);
       roadsLayer.bringToBack();
       await loadBasemap(name);
+      map.getContainer().dataset.basemap = "geojson";
       document.body.dataset.roads = name; // loaded (the browser test waits for it)
       $("#attribution-note").textContent = `Map data of ${name}: ${opt.dataset.attribution}. ` +
-        "Roads, names, water and parks drawn from the region's own OpenStreetMap data (no map tiles); " +
+        "Roads, names, water and parks drawn from the region's own OpenStreetMap data (no map tiles: this browser has no WebGL); " +
         "map library Leaflet (BSD-2-Clause), served by this app.";
       setStatus("");
     } catch (e) {
       setStatus(`Could not load the roads: ${e.message}`, true);
+    }
+  }
+
+  // The vector basemap (MapLibre GL on the region's own tiles) where the browser has WebGL;
+  // false when it cannot be had (then the GeoJSON basemap is drawn). ?basemap=geojson asks
+  // for the GeoJSON one.
+  async function loadVector(name, opt) {
+    const V = window.PhevVectorBasemap;
+    if (!V || !V.supported() || new URLSearchParams(location.search).get("basemap") === "geojson") return false;
+    if (areaLayer) { areaLayer.remove(); areaLayer = null; }
+    if (labelLayer) { labelLayer.remove(); labelLayer = null; }
+    let b = null;
+    try {
+      b = await V.load(name);
+      if (regionSel.value !== name) return true;
+      b.layer.addTo(map);
+      b.layer.getContainer().classList.add("vector-basemap");
+      glBasemap = b;
+      window.phevVectorMap = b.gl(); // for the browser test's queryRenderedFeatures
+      const box = map.getContainer();
+      const publish = () => { // what is written on the map (read by the browser test)
+        const names = b.names();
+        box.dataset.labels = String(names.length);
+        box.dataset.labelNames = names.join("|");
+        box.dataset.zoom = String(map.getZoom());
+      };
+      await Promise.race([b.idle(), new Promise((resolve) => setTimeout(resolve, 20000))]);
+      if (!state.plan) {
+        const c = b.meta.center;
+        for (let z = map.getZoom() + 1; b.names().length < 6 && z <= 15; z += 1) {
+          map.setView([c[1], c[0]], z, { animate: false });
+          await Promise.race([b.idle(), new Promise((resolve) => setTimeout(resolve, 5000))]);
+        }
+      }
+      publish();
+      b.gl().on("idle", publish);
+      box.dataset.basemap = "vector";
+      document.body.dataset.roads = name; // loaded (the browser test waits for it)
+      $("#attribution-note").textContent = `Map data of ${name}: ${opt.dataset.attribution}. ` +
+        "Roads, names, water and parks drawn from vector tiles of the region's own OpenStreetMap data, served by this app; " +
+        "map libraries Leaflet (BSD-2-Clause) and MapLibre GL JS (BSD-3-Clause), fonts DejaVu.";
+      setStatus("");
+      return true;
+    } catch (e) {
+      console.warn(`vector basemap unavailable, drawing GeoJSON: ${e.message}`);
+      if (b && glBasemap === b) { b.layer.remove(); glBasemap = null; }
+      return false;
     }
   }
 
