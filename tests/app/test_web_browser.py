@@ -247,11 +247,15 @@ STREETS = {
 @pytest.mark.parametrize("region", ["columbus", "portland", "andorra"])
 def test_labelled_map_and_place_search(open_page, live_server, viewport, tag, region):
     """Street names on the map at the region's default zoom; the search finds a street and sets
-    the origin there; nothing leaves the server."""
+    the origin there; nothing leaves the server.
+
+    The GeoJSON basemap drawn by Leaflet, the page's fallback where a browser has no WebGL
+    (``?basemap=geojson``: this Chromium has WebGL even with ``--disable-gpu``, and draws the
+    vector map otherwise, tested in test_web_vector.py)."""
     from playwright.sync_api import expect
 
     page, watch = open_page(viewport)
-    page.goto(live_server.url + "/")
+    page.goto(live_server.url + "/?basemap=geojson")
     expect(page.locator("body")).to_have_attribute("data-roads", "columbus", timeout=60_000)
     if region != "columbus":
         page.select_option("#region", region)

@@ -59,7 +59,7 @@ def _distinct_colours(png: bytes) -> int:
     from PIL import Image
 
     img = Image.open(io.BytesIO(png)).convert("RGB").resize((200, 200))
-    return len(set(img.getdata()))
+    return len(img.getcolors(maxcolors=200 * 200) or [])
 
 
 @pytest.mark.parametrize("viewport,tag", [(DESKTOP, "desktop"), (PHONE, "phone")])
@@ -83,12 +83,13 @@ def test_vector_map_draws_tiles_and_names(open_gl, viewport, tag, region):
         return Array.from(new Set(gl.queryRenderedFeatures({layers: ids}).map(f => f.properties.name))); }"""
     )
     assert len(names) >= 3, names
-    roads = page.evaluate(
+    # the roads drawn by class (one feature per class and tile): major and secondary at least
+    classes = page.evaluate(
         """() => { const gl = window.phevVectorMap;
         const ids = gl.getStyle().layers.filter(l => l.id.startsWith('road-')).map(l => l.id);
-        return gl.queryRenderedFeatures({layers: ids}).length; }"""
+        return Array.from(new Set(gl.queryRenderedFeatures({layers: ids}).map(f => f.properties.class))); }"""
     )
-    assert roads > 10
+    assert {"major", "secondary"} <= set(classes), classes
     assert any(re.search(r"/v1/regions/[a-z]+/tiles/\d+/\d+/\d+\.pbf$", u) for u in requests)
     assert any("/static/vendor/glyphs/" in u for u in requests)  # the shipped fonts
     # not a blank canvas: the drawn map has many colours (roads, labels, areas, background)

@@ -20,7 +20,7 @@
   const NAMES = {
     major: [BOLD, 12, 14, 10, "#3b2a10"],
     secondary: [BOLD, 11, 13.5, 12, "#333a40"],
-    minor: [REGULAR, 10.5, 13, 14, "#333a40"],
+    minor: [REGULAR, 10.5, 13, 13.5, "#333a40"],
     service: [REGULAR, 10, 12, 16, "#4a5258"],
   };
 
@@ -101,7 +101,10 @@
       if (!r.ok) throw new Error(`tiles: HTTP ${r.status}`);
       const meta = await r.json();
       maplibregl.setWorkerUrl(WORKER);
-      const layer = L.maplibreGL({ style: style(name, meta), attribution: meta.attribution, interactive: false });
+      const layer = L.maplibreGL({ style: style(name, meta), interactive: false });
+      // the plugin reads the attribution from its MapLibre map, which is gone by the time
+      // Leaflet removes the layer's line: give Leaflet a constant one
+      layer.getAttribution = () => meta.attribution;
       const nameLayers = Object.keys(NAMES).map((c) => `name-${c}`);
       return {
         layer: layer,

@@ -148,7 +148,7 @@
       await Promise.race([b.idle(), new Promise((resolve) => setTimeout(resolve, 20000))]);
       if (!state.plan) {
         const c = b.meta.center;
-        for (let z = map.getZoom() + 1; b.names().length < 6 && z <= 15; z += 1) {
+        for (let z = map.getZoom() + 1; b.names().length < 6 && z <= 16; z += 1) {
           map.setView([c[1], c[0]], z, { animate: false });
           await Promise.race([b.idle(), new Promise((resolve) => setTimeout(resolve, 5000))]);
         }
