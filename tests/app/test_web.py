@@ -394,3 +394,33 @@ def test_report_shows_the_eco_velocity_when_planned(client, plan):
     assert 'id="plot-eco"' in html and "speed [km/h]" in html and "speed limit" in html
     page = client.get("/").text
     assert 'id="eco"' in page and 'id="time_slack"' in page
+
+
+def test_vector_tiles_served_with_tilejson_etag_and_errors(client):
+    """The plan page's tiles: TileJSON names the template and zooms; a tile in the region is a
+    protobuf (its first field is a layer, tag 0x1a) with an ETag that answers 304; a tile far
+    from the region is empty; off the grid or outside the zooms is a 404 problem."""
+    import math
+
+    meta = client.get("/v1/regions/portland/tiles.json").json()
+    assert meta["tilejson"] == "3.0.0" and meta["minzoom"] == 9 and meta["maxzoom"] == 14
+    assert meta["tiles"][0].endswith("/v1/regions/portland/tiles/{z}/{x}/{y}.pbf")
+    assert {v["id"] for v in meta["vector_layers"]} >= {"roads", "names", "outline"}
+    lon, lat = meta["center"][0], meta["center"][1]  # a point among Portland's roads
+    z = 14
+    x = int((lon + 180) / 360 * 2**z)
+    y = int((1 - math.asinh(math.tan(math.radians(lat))) / math.pi) / 2 * 2**z)
+    r = client.get(f"/v1/regions/portland/tiles/{z}/{x}/{y}.pbf")
+    assert (
+        r.status_code == 200 and r.headers["content-type"] == "application/vnd.mapbox-vector-tile"
+    )
+    assert r.content[:1] == b"\x1a" and b"roads" in r.content
+    again = client.get(r.url, headers={"If-None-Match": r.headers["etag"]})
+    assert again.status_code == 304
+    empty = client.get(f"/v1/regions/portland/tiles/{z}/0/0.pbf")
+    assert empty.status_code == 200 and empty.content == b""
+    off = client.get("/v1/regions/portland/tiles/3/8/0.pbf")
+    assert off.status_code == 404 and off.json()["type"].endswith("unknown-tile")
+    deep = client.get(f"/v1/regions/portland/tiles/16/{x * 4}/{y * 4}.pbf")
+    assert deep.status_code == 404 and "9 to 14" in deep.json()["detail"]
+    assert client.get("/v1/regions/atlantis/tiles.json").status_code == 404
