@@ -62,6 +62,7 @@ COMMAND_MODULES = [
     "replan",
     "reproduce",
     "sweep",
+    "batch",
     "serve",
 ]
 

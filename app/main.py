@@ -236,6 +236,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
 
     from app.middleware import LimitsAndMetrics
     from app.routes import (
+        batches,
         catalogue,
         elevation,
         health,
@@ -279,6 +280,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         )
     for module in (
         plans,
+        batches,
         simulations,
         routes,
         elevation,

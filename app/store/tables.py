@@ -87,3 +87,14 @@ revisions = Table(
     Column("request_json", Text, nullable=False),
     Column("revision_json", Text, nullable=False),
 )
+
+# per-trip rows of a batch job (POST /v1/batches; app/store/batches.py): the trip's index in
+# the request, ok/error, and the row as JSON text
+batch_rows = Table(
+    "batch_rows",
+    metadata,
+    Column("batch_id", String(64), primary_key=True),
+    Column("idx", Integer, primary_key=True, autoincrement=False),
+    Column("status", String(16), nullable=False),
+    Column("row_json", Text, nullable=False),
+)

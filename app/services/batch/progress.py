@@ -20,9 +20,15 @@ class Progress:
     LOG_EVERY_S = 5.0
 
     def __init__(
-        self, total: int, label: str = "sweep", stream: TextIO | None = None, enabled: bool = True
+        self,
+        total: int,
+        label: str = "sweep",
+        stream: TextIO | None = None,
+        enabled: bool = True,
+        unit: str = "points",
     ) -> None:
         self.total = total
+        self.unit = unit
         self.done = 0
         self.failed = 0
         self.label = label
@@ -47,7 +53,7 @@ class Progress:
                 TextColumn("{task.description}"),
                 BarColumn(),
                 MofNCompleteColumn(),
-                TextColumn("points{task.fields[failed]}"),
+                TextColumn(f"{unit}{{task.fields[failed]}}"),
                 TimeElapsedColumn(),
                 TimeRemainingColumn(),
                 console=Console(file=self.stream),
@@ -75,7 +81,7 @@ class Progress:
         eta = el / frac - el if frac > 0 else math.nan
         bar = "#" * int(30 * frac) + "." * (30 - int(30 * frac))
         print(
-            f"{self.label} [{bar}] {self.done}/{self.total} points"
+            f"{self.label} [{bar}] {self.done}/{self.total} {self.unit}"
             f"{f', {self.failed} failed' if self.failed else ''}, {el:.0f} s"
             f"{f', ~{eta:.0f} s left' if self.done < self.total else ''}",
             file=self.stream,
