@@ -180,7 +180,7 @@ async def create_batch(body: BatchRequest, svc: ServicesDep, api_key: ApiKeyDep)
     if slot is None:
         raise overloaded(svc)
     try:
-        tasks = trip_tasks(body)
+        tasks = trip_tasks(body, s)
         foreign = await run_in_threadpool(_unknown_vehicles, svc, body, api_key)
         batch_id = new_id()
         request = body.model_dump(mode="json")

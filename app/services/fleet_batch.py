@@ -30,6 +30,7 @@ import time
 import traceback
 from collections.abc import Callable, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, wait
+from types import SimpleNamespace
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
@@ -71,8 +72,19 @@ LEASE_RENEW_S = 5.0
 
 
 # ---- tasks and rows ------------------------------------------------------------------------
-def trip_tasks(req: BatchRequest) -> list[dict[str, Any]]:
-    """The request's trips as plain tasks (picklable for a worker or a Dask task)."""
+def trip_tasks(req: BatchRequest, limits: Any = None) -> list[dict[str, Any]]:
+    """The request's trips as plain tasks (picklable for a worker or a Dask task).
+
+    ``limits``: the settings whose ``max_profile_points`` and ``dp_max_cells`` bound each trip
+    as they bound a single plan (default :class:`app.settings.Settings`' defaults); a trip over
+    them is an error row (``profile-too-long``, ``dp-grid-too-large``)."""
+    if limits is None:
+        from app.settings import Settings
+
+        fields = Settings.model_fields
+        bounds = {k: fields[k].default for k in ("max_profile_points", "dp_max_cells")}
+    else:
+        bounds = {k: getattr(limits, k) for k in ("max_profile_points", "dp_max_cells")}
     strategies = [str(s) for s in req.strategies]
     out = []
     for i, t in enumerate(req.trips):
@@ -88,6 +100,7 @@ def trip_tasks(req: BatchRequest) -> list[dict[str, Any]]:
                 "strategies": [str(s) for s in t.strategies] if t.strategies else strategies,
                 "region": req.region,
                 "use_grade": req.use_grade,
+                "limits": bounds,
             }
         )
     return out
@@ -158,6 +171,7 @@ def run_trip(task: dict[str, Any]) -> dict[str, Any]:
     and the row is an ``internal-error``)."""
     from app.problems import internal_problem, problem_for
     from app.schemas import PlanOptions
+    from app.services.preflight import check_dp, check_steps
     from app.services.trip import plan_trip, trip_points, trip_problem
     from app.services.user_vehicles import lookup_vehicle
     from gis.regions import load_region
@@ -191,6 +205,11 @@ def run_trip(task: dict[str, Any]) -> dict[str, Any]:
         region = load_region(where)
         points = trip_points(task["origin"], task["destination"], opts)
         trip = plan_trip(region, vehicle, points, opts)
+        limits = task.get("limits")
+        if limits:  # the single plan's limits (app.services.preflight)
+            n = int(trip.cycle.time_s.shape[0])
+            check_steps(n, int(limits["max_profile_points"]), "the predicted velocity of this trip")
+            check_dp(opts.strategies, None, n, SimpleNamespace(**limits))  # type: ignore[arg-type]
         prob = trip_problem(trip.cycle, vehicle, opts)
         results = {}
         for name in opts.strategies:
