@@ -169,6 +169,11 @@ class BatchRow(BaseModel):
     problem: ProblemModel | None = Field(
         None, description="why the trip has no result (its type names the cause)"
     )
+    timings_s: dict[str, float] = Field(
+        default_factory=dict,
+        description="wall time of the trip's stages in the worker (`route_profile_velocity`, "
+        "`strategies`) and its CPU time (`cpu`) [s]",
+    )
 
 
 class BatchOut(BaseModel):

@@ -5,8 +5,10 @@ same run on a subset of the trips and scaled per trip).
 
 Trips: origin and destination are random road-graph nodes of one region (Columbus and
 Portland alternately, fixed seed), 2-12 km apart in a straight line; initial SOC uniform in
-0.5-0.95; the bundled vehicle. The batch's wall time includes starting its worker processes
-(they load the numba cache, no warm-up plan); the baseline's plan() runs warm.
+0.5-0.95; the bundled vehicle. The batch runs the service's :func:`execute` on the job
+machinery's worker processes, started and warmed first with one trip each (that cold start is
+reported apart); the baseline's plan() runs warm too. Each row's CPU time in its worker gives
+what the same batch needs on otherwise idle cores (the machine is shared).
 
 Run:  python bench/bench_batch.py [--trips 1000] [--workers 2] [--baseline-trips 30] [--no-write]
 
@@ -69,7 +71,7 @@ def main() -> None:
     args = ap.parse_args()
 
     from app.schemas_batch import BatchRequest
-    from app.services.fleet_batch import run_local, run_trip, trip_tasks
+    from app.services.fleet_batch import run_trip, trip_tasks
     from app.services.planner import PlanOptions, plan
 
     load0 = os.getloadavg()
@@ -99,14 +101,31 @@ def main() -> None:
         for name, res in r["results"].items():
             share[name] = share.get(name, 0.0) + float(res.get("compute_time_s") or 0.0)
 
-    done = [0]
+    # the batch: the service's own execute() on the job machinery's worker processes; first
+    # started and warmed with one trip each (the cold start is reported apart), then timed
+    import functools
+    from concurrent.futures import wait as wait_all
 
-    def progress(n: int, _failed: int) -> None:
-        done[0] += n
+    from app.paths import catalogue_paths
+    from app.services.executors import make_executor
+    from app.services.fleet_batch import execute, run_trips
+    from app.services.jobs import init_worker
 
+    store_file, regions_folder = catalogue_paths()
+    init = functools.partial(init_worker, catalogue=(str(store_file), str(regions_folder)))
+    ex = make_executor("process", args.workers, warm=False, dask_scheduler=None, init=init)
     t0 = time.perf_counter()
-    rows = run_local(tasks, args.workers, progress=progress)
-    wall = time.perf_counter() - t0
+    ex.start()
+    wait_all([ex.submit(run_trips, [tasks[k]]) for k in range(args.workers)])
+    cold_s = time.perf_counter() - t0
+    rows: list[dict] = []
+    try:
+        t0 = time.perf_counter()
+        execute(ex.submit, tasks, args.workers, lambda new, _n: rows.extend(new))
+        wall = time.perf_counter() - t0
+    finally:
+        ex.shutdown()
+    rows.sort(key=lambda r: r["index"])
     load1 = os.getloadavg()
     ok = [r for r in rows if r["status"] == "ok"]
     errors: dict[str, int] = {}
@@ -120,12 +139,25 @@ def main() -> None:
     total_strat = sum(strat_s.values())
     km = sum(r["distance_m"] for r in ok) / 1000.0
     baseline_total = plan_per_trip * len(tasks)
+    cpu = sum(r["timings_s"]["cpu"] for r in ok)
+    stages = sum(r["timings_s"]["route_profile_velocity"] for r in ok)
+    strat_wall = sum(r["timings_s"]["strategies"] for r in ok)
+    per_1000_quiet = cpu / len(ok) * 1000 / args.workers if ok else math.nan
     lines = [
         f"- {len(tasks)} trips ({len(ok)} ok, {sum(errors.values())} error rows"
         + (f": {', '.join(f'{k} {v}' for k, v in sorted(errors.items()))}" if errors else "")
         + f"), {km:.0f} km in all, strategies {' + '.join(STRATEGIES)}",
         f"- **batch on {args.workers} worker processes: {wall:.1f} s** "
-        f"({wall / len(tasks) * 1000:.0f} ms per trip; target <= 60 s for 1,000 trips on 2 cores)",
+        f"({wall / len(tasks) * 1000:.0f} ms per trip, so {wall / len(tasks) * 1000:.0f} s for "
+        f"1,000 trips at this load; target <= 60 s for 1,000 trips on 2 cores), after "
+        f"{cold_s:.1f} s to start and warm the workers (numba cache, one trip each)",
+        f"- CPU time in the workers: {cpu / max(1, len(ok)) * 1000:.0f} ms per trip, so "
+        f"**projected ~{per_1000_quiet:.0f} s for 1,000 trips on {args.workers} otherwise idle "
+        "cores** (a projection from CPU time, which the other work on the machine does not add "
+        "to, though it may slow it through shared caches; not measured on an idle machine; "
+        f"wall in the workers: route + profile + "
+        f"velocity {100 * stages / max(1e-9, stages + strat_wall):.0f} %, strategies "
+        f"{100 * strat_wall / max(1e-9, stages + strat_wall):.0f} %)",
         f"- baseline, the same trips one by one through plan() in one process (warm, measured on "
         f"{len(sub)} of them): {plan_per_trip * 1000:.0f} ms per trip -> {baseline_total:.0f} s "
         f"for {len(tasks)}; **ratio batch / one-by-one = {wall / baseline_total:.2f}**",

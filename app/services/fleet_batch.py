@@ -179,6 +179,7 @@ def run_trip(task: dict[str, Any]) -> dict[str, Any]:
     from simcore.problem import soc_window
     from simcore.strategies import get_strategy
 
+    t0, c0 = time.perf_counter(), time.process_time()
     try:
         where = _region_of(task)
         if isinstance(where, dict):
@@ -211,10 +212,12 @@ def run_trip(task: dict[str, Any]) -> dict[str, Any]:
             check_steps(n, int(limits["max_profile_points"]), "the predicted velocity of this trip")
             check_dp(opts.strategies, None, n, SimpleNamespace(**limits))  # type: ignore[arg-type]
         prob = trip_problem(trip.cycle, vehicle, opts)
+        t1 = time.perf_counter()
         results = {}
         for name in opts.strategies:
             res = get_strategy(name, **opts.strategy_kwargs(name)).solve(prob)
             results[str(name)] = _strategy_row(res.summary())
+        t2 = time.perf_counter()
         return {
             "index": task["index"],
             "trip_id": task.get("trip_id"),
@@ -226,6 +229,11 @@ def run_trip(task: dict[str, Any]) -> dict[str, Any]:
             "duration_s": float(trip.cycle.duration_s),
             "results": results,
             "problem": None,
+            "timings_s": {  # wall [s] of the trip's stages in the worker, and its CPU time
+                "route_profile_velocity": t1 - t0,
+                "strategies": t2 - t1,
+                "cpu": time.process_time() - c0,
+            },
         }
     except Exception as exc:  # noqa: BLE001 -- every trip's failure is its row
         p = problem_for(exc)
