@@ -15,7 +15,8 @@ outside the vehicle's window, a line that does not parse) is an error line with 
 type; the others are planned. Output: ``--csv`` (default; one line per trip and strategy,
 the columns of ``GET /v1/batches/{id}/results.csv``), ``--json`` (the API's rows) or
 ``--parquet`` (needs ``-o``), to stdout or ``-o FILE``. The trips run on ``--workers``
-processes (default: the cores; 0 = in this process) with a progress bar on stderr.
+processes (default: the cores; 0 = in this process), or on a Dask cluster's workers
+(``--scheduler tcp://host:8786``), with a progress bar on stderr.
 """
 
 from __future__ import annotations
@@ -75,6 +76,11 @@ def register(subparsers: Any) -> None:
     p.add_argument("-o", "--out", metavar="FILE", help="write here (default stdout)")
     p.add_argument(
         "--workers", type=int, default=None, help="worker processes (default: cores; 0 = here)"
+    )
+    p.add_argument(
+        "--scheduler",
+        metavar="tcp://HOST:PORT",
+        help="run the trips on this Dask scheduler's workers instead (needs the sweep extra)",
     )
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=run, format="csv")
@@ -202,7 +208,9 @@ def run(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     with Progress(len(trips), label="batch", enabled=not args.no_progress, unit="trips") as bar:
         bar.update(len(rows), len(rows))
-        rows += run_local(tasks, min(workers, len(tasks)), progress=bar.update)
+        rows += run_local(
+            tasks, min(workers, len(tasks)), progress=bar.update, scheduler=args.scheduler
+        )
     rows.sort(key=lambda r: r["index"])
     elapsed = time.perf_counter() - t0
     failed = sum(r["status"] != "ok" for r in rows)
@@ -220,7 +228,8 @@ def run(args: argparse.Namespace) -> int:
         sys.stdout.write(data if isinstance(data, str) else data.decode())
     print(
         f"batch: {len(rows) - failed} of {len(rows)} trips planned, {failed} error rows, "
-        f"in {elapsed:.1f} s on {workers or 'no'} worker process(es)"
+        f"in {elapsed:.1f} s on "
+        + (f"Dask {args.scheduler}" if args.scheduler else f"{workers or 'no'} worker process(es)")
         + (f"; written to {args.out}" if args.out else ""),
         file=sys.stderr,
     )

@@ -302,10 +302,13 @@ def run_local(
     tasks: list[dict[str, Any]],
     workers: int,
     progress: Callable[[int, int], None] | None = None,
+    scheduler: str | None = None,
 ) -> list[dict[str, Any]]:
-    """The trips' rows, in order, computed here: in this process (``workers=0``) or on
-    ``workers`` warm-less worker processes of the job machinery (:class:`ProcessSlots`).
-    ``progress(n, failed)``: n more trips finished, ``failed`` of them error rows."""
+    """The trips' rows, in order, computed here: in this process (``workers=0``), on
+    ``workers`` warm-less worker processes of the job machinery (:class:`ProcessSlots`), or on
+    the Dask cluster at ``scheduler`` (the job machinery's :class:`DaskCluster`, its threads
+    as the workers). ``progress(n, failed)``: n more trips finished, ``failed`` of them error
+    rows."""
     rows: list[dict[str, Any]] = []
 
     def take(new: list[dict[str, Any]], _done: int) -> None:
@@ -313,7 +316,7 @@ def run_local(
         if progress is not None:
             progress(len(new), sum(r["status"] != "ok" for r in new))
 
-    if workers <= 0:
+    if workers <= 0 and scheduler is None:
         for t in tasks:
             take([run_trip(t)], len(rows) + 1)
     else:
@@ -325,10 +328,11 @@ def run_local(
 
         store_file, regions_folder = catalogue_paths()
         init = functools.partial(init_worker, catalogue=(str(store_file), str(regions_folder)))
-        ex = make_executor("process", workers, warm=False, dask_scheduler=None, init=init)
+        kind = "process" if scheduler is None else "dask"
+        ex = make_executor(kind, max(1, workers), warm=False, dask_scheduler=scheduler, init=init)
         try:
             ex.start()
-            execute(ex.submit, tasks, workers, take)
+            execute(ex.submit, tasks, ex.workers, take)
         finally:
             ex.shutdown()
     rows.sort(key=lambda r: r["index"])

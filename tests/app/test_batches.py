@@ -320,3 +320,38 @@ def test_cli_batch_file_errors(tmp_path, capsys):
     assert "missing column" in capsys.readouterr().err
     assert main(["batch", str(bad), "--parquet"]) == 2
     assert "-o" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_cli_batch_on_a_dask_cluster(tmp_path, capsys):
+    """``--scheduler``: the same rows from a Dask cluster's worker (a LocalCluster here)."""
+    from distributed import LocalCluster
+
+    from app.cli import main
+
+    trips = tmp_path / "trips.csv"
+    trips.write_text(
+        "origin_lat,origin_lon,destination_lat,destination_lon,soc_init\n"
+        f"{KINNEAR['lat_deg']},{KINNEAR['lon_deg']},{BROADWAY['lat_deg']},{BROADWAY['lon_deg']},0.9\n"
+        f"{OFF_MAP['lat_deg']},{OFF_MAP['lon_deg']},{BROADWAY['lat_deg']},{BROADWAY['lon_deg']},\n",
+        encoding="utf-8",
+    )
+    out = tmp_path / "rows.json"
+    with LocalCluster(
+        n_workers=1,
+        threads_per_worker=1,
+        processes=True,
+        dashboard_address=None,
+        host="127.0.0.1",
+        silence_logs=40,
+    ) as cluster:
+        argv = ["batch", str(trips), "--strategies", "ev_cs", "--no-progress", "--json"]
+        code = main([*argv, "--scheduler", cluster.scheduler_address, "-o", str(out)])
+    assert code == 0, capsys.readouterr().err
+    rows = json.loads(out.read_text())
+    assert [r["status"] for r in rows] == ["ok", "error"]
+    assert rows[1]["problem"]["type"].endswith("outside-region")
+    ref = single_plan(TRIPS[0], ["ev_cs"])
+    assert rows[0]["results"]["ev_cs"]["co2_g"] == pytest.approx(
+        ref["results"]["ev_cs"].co2.co2_g, rel=1e-9
+    )
