@@ -167,7 +167,7 @@ def main() -> None:
         "- strategy time over the batch's ok trips (workers' compute_time_s): "
         + ", ".join(f"{n} {100 * v / total_strat:.0f} %" for n, v in strat_s.items())
         + (
-            f"; **the DP dominates** ({strat_s['dp']:.0f} of {total_strat:.0f} CPU s)"
+            f"; **the DP dominates** ({strat_s['dp']:.0f} of {total_strat:.0f} s in the workers)"
             if strat_s.get("dp", 0) > 0.5 * total_strat
             else ""
         ),
