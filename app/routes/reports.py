@@ -17,7 +17,9 @@ from app import http_cache
 from app.deps import ApiKeyDep, Services, ServicesDep
 from app.routes import ERRORS
 from app.routes.plans import load_plan
+from app.schemas import PlanDocument
 from app.services.reports import SIZES, plan_units, plot_svg, report_html, report_plots
+from app.services.units import Units
 
 router = APIRouter(
     prefix="/v1/plans", tags=["reports"], responses={k: ERRORS[k] for k in (404, 422, 500)}
@@ -35,7 +37,9 @@ NOT_MODIFIED: dict[int | str, dict[str, Any]] = {
 }
 
 
-def _svg(svc: Services, plan_id: str, plan: dict[str, Any], name: str, units, size: str) -> str:
+def _svg(
+    svc: Services, plan_id: str, plan: PlanDocument, name: str, units: Units, size: str
+) -> str:
     key = (plan_id, name, units.system, size)
     svg = svc.svg_cache.get(key)
     if svg is None:
@@ -59,7 +63,8 @@ async def get_report(
     """Route over the region's roads, elevation and grade, velocity, SOC of each strategy
     against distance with SOC_ref, CO2 bars, the results table and the downloads; SVG charts
     inline at desktop and phone size, one stylesheet, no scripts."""
-    created, plan = await load_plan(svc, plan_id, api_key)
+    created, stored = await load_plan(svc, plan_id, api_key)
+    plan = await run_in_threadpool(PlanDocument.model_validate, stored)
     u = await run_in_threadpool(plan_units, plan, units)
     tag = http_cache.etag("report", plan_id, u.system)
     if http_cache.matches(request, tag):
@@ -93,8 +98,9 @@ async def get_plot(
     size: Annotated[
         Literal["wide", "narrow"], Query(description="desktop or phone layout")
     ] = "wide",
-):
-    _, plan = await load_plan(svc, plan_id, api_key)
+) -> Response:
+    _, stored = await load_plan(svc, plan_id, api_key)
+    plan = await run_in_threadpool(PlanDocument.model_validate, stored)
     u = await run_in_threadpool(plan_units, plan, units)
     tag = http_cache.etag("plot", plan_id, name, u.system, size)
     if http_cache.matches(request, tag):

@@ -13,7 +13,9 @@ One module per seam, every public name re-exported here (``from app.schemas impo
 - :mod:`~app.schemas.common`: strict scalar types, the strategy enum, id fields, points, links;
 - :mod:`~app.schemas.options`: the plan options (:class:`PlanFields`, :class:`PlanOptions`);
 - :mod:`~app.schemas.plan_request`: the plan request and a progress report;
-- :mod:`~app.schemas.plan`: the plan served (strategy summaries, listing, route GeoJSON);
+- :mod:`~app.schemas.plan_document`: the versioned plan document the store keeps and the API
+  serves (:class:`PlanDocument`, :class:`PlanOut`);
+- :mod:`~app.schemas.plan`: strategy summaries, the plan listing, route GeoJSON;
 - :mod:`~app.schemas.simulation`: simulations and the bounds of a profile;
 - :mod:`~app.schemas.jobs`, :mod:`~app.schemas.errors` (problem details),
   :mod:`~app.schemas.elevation`, :mod:`~app.schemas.catalogue`, :mod:`~app.schemas.vehicles`.
@@ -53,10 +55,34 @@ from app.schemas.plan import (
     EnergyAuditWhPerMi,
     PlanList,
     PlanListItem,
-    PlanOut,
     RouteFeature,
     RouteProperties,
     StrategySummary,
+)
+from app.schemas.plan_document import (
+    PLAN_SCHEMA_VERSION,
+    ChargeDepletion,
+    EcoChart,
+    EcoSaved,
+    EcoSection,
+    EcoStrategy,
+    EcoVelocity,
+    ItineraryItem,
+    LineString,
+    PlanCo2,
+    PlanDocument,
+    PlanElevation,
+    PlanOptionsDoc,
+    PlanOut,
+    PlanPreset,
+    PlanRoute,
+    PlanRouteFeature,
+    PlanStrategy,
+    PlanTrip,
+    PlanVelocity,
+    Series,
+    SocTrace,
+    WgsPoint,
 )
 from app.schemas.plan_request import EcoVelocityRequest, PlanRequest, ProgressRequest
 from app.schemas.simulation import (
@@ -92,6 +118,28 @@ __all__ = [
     "StrategySummary",
     "PlanOut",
     "PlanListItem",
+    "PLAN_SCHEMA_VERSION",
+    "ChargeDepletion",
+    "EcoChart",
+    "EcoSaved",
+    "EcoSection",
+    "EcoStrategy",
+    "EcoVelocity",
+    "ItineraryItem",
+    "LineString",
+    "PlanCo2",
+    "PlanDocument",
+    "PlanElevation",
+    "PlanOptionsDoc",
+    "PlanPreset",
+    "PlanRoute",
+    "PlanRouteFeature",
+    "PlanStrategy",
+    "PlanTrip",
+    "PlanVelocity",
+    "Series",
+    "SocTrace",
+    "WgsPoint",
     "PlanList",
     "RouteProperties",
     "RouteFeature",

@@ -63,30 +63,6 @@ class StrategySummary(BaseModel):
     )
 
 
-class PlanOut(BaseModel):
-    """A stored plan: route, elevation, velocity and each strategy's results."""
-
-    model_config = ConfigDict(extra="allow")
-    id: str
-    created_at: str = Field(
-        description="when the plan was stored (ISO 8601, UTC)",
-        examples=["2026-12-14T23:40:00.000Z"],
-        json_schema_extra={"format": "date-time"},
-    )
-    links: Links
-    origin: dict[str, float]
-    destination: dict[str, float]
-    region: str
-    options: dict[str, Any]
-    route: dict[str, Any]
-    elevation: dict[str, Any]
-    velocity: dict[str, Any]
-    trip: dict[str, Any]
-    strategies: dict[str, StrategySummary]
-    timings_s: dict[str, float | None]
-    attribution: str
-
-
 class PlanListItem(BaseModel):
     """A stored plan in a listing: what was asked, and links to the rest."""
 

@@ -16,11 +16,23 @@ import io
 import math
 import re
 import textwrap
-from typing import Any
+from collections.abc import Mapping
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from app.schemas.plan_document import PlanDocument, PlanStrategy
 from app.services.units import Units
+
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
+    from matplotlib.figure import Figure
+
+    from gis.regions import Region
+
+#: A plan as the charts take it: the typed document, or its JSON (stored or served), which
+#: :func:`as_document` validates once.
+PlanLike = PlanDocument | Mapping[str, Any]
 
 PLOTS = ("route", "elevation", "velocity", "soc", "co2", "energy", "eco")
 SIZES = ("wide", "narrow")
@@ -64,7 +76,12 @@ def _rc(size: str) -> Any:  # matplotlib types the keys as a Literal of every rc
     }
 
 
-def _figure(size: str, figsize=None):
+def as_document(plan: PlanLike) -> PlanDocument:
+    """The typed plan document of ``plan`` (validated once; a document is returned as it is)."""
+    return plan if isinstance(plan, PlanDocument) else PlanDocument.model_validate(plan)
+
+
+def _figure(size: str, figsize: tuple[float, float] | None = None) -> Figure:
     from matplotlib.figure import Figure
 
     return Figure(figsize=figsize or FIGSIZE[size], dpi=100, layout="constrained")
@@ -73,7 +90,7 @@ def _figure(size: str, figsize=None):
 _STYLE_ATTR = re.compile(r'style="([^"]*)"')
 
 
-def _presentation(match: re.Match) -> str:
+def _presentation(match: re.Match[str]) -> str:
     attrs = []
     for decl in match.group(1).split(";"):
         if ":" in decl:
@@ -95,7 +112,7 @@ def csp_safe_svg(text: str, prefix: str) -> str:
     return text.replace("<svg ", '<svg stroke-linejoin="round" stroke-linecap="butt" ', 1)
 
 
-def render(fig, size: str, prefix: str) -> str:
+def render(fig: Figure, size: str, prefix: str) -> str:
     import matplotlib
 
     buf = io.StringIO()
@@ -104,7 +121,7 @@ def render(fig, size: str, prefix: str) -> str:
     return csp_safe_svg(buf.getvalue(), prefix)
 
 
-def _scale_bar(ax, u: Units, lon0: float, lon1: float, lat: float) -> None:
+def _scale_bar(ax: Axes, u: Units, lon0: float, lon1: float, lat: float) -> None:
     """A bar of a round length at the lower left (ground scale at latitude ``lat``)."""
     m_per_deg_lon = math.pi / 180 * 6_371_008.8 * math.cos(math.radians(lat))
     span = u.distance_of((lon1 - lon0) * m_per_deg_lon)
@@ -128,11 +145,12 @@ def _scale_bar(ax, u: Units, lon0: float, lon1: float, lat: float) -> None:
     )
 
 
-def route_chart(plan: dict[str, Any], u: Units, size: str, region=None):
+def route_chart(plan: PlanLike, u: Units, size: str, region: Region | None = None) -> Figure:
     """The route over the surrounding roads of its region (drawn from the region's graph)."""
+    plan = as_document(plan)
     fig = _figure(size, ROUTE_FIGSIZE[size])
     ax = fig.add_subplot()
-    coords = np.asarray(plan["route"]["geojson"]["geometry"]["coordinates"], dtype=float)
+    coords = np.asarray(plan.route.geojson.geometry.coordinates, dtype=float)
     lon, lat = coords[:, 0], coords[:, 1]
     lon0, lon1, lat0, lat1 = lon.min(), lon.max(), lat.min(), lat.max()
     clat = 0.5 * (lat0 + lat1)
@@ -175,9 +193,9 @@ def route_chart(plan: dict[str, Any], u: Units, size: str, region=None):
         lw=3.2,
         zorder=4,
         solid_capstyle="round",
-        label=f"route by {plan['route']['cost']}, {u.distance_of(plan['route']['length_m']):.2f} {u.distance}",
+        label=f"route by {plan.route.cost}, {u.distance_of(plan.route.length_m):.2f} {u.distance}",
     )
-    via = plan.get("options", {}).get("via") or []
+    via = plan.options.via
     if via:
         ax.plot(
             [p[1] for p in via],
@@ -211,7 +229,7 @@ def route_chart(plan: dict[str, Any], u: Units, size: str, region=None):
         )
     else:
         ax.legend(loc="upper left", framealpha=0.92)
-    attribution = plan.get("attribution", "")
+    attribution = plan.attribution
     if size == "narrow":
         attribution = "\n".join(textwrap.fill(part, 44) for part in attribution.split("; "))
     ax.text(
@@ -228,9 +246,9 @@ def route_chart(plan: dict[str, Any], u: Units, size: str, region=None):
     return fig
 
 
-def elevation_chart(plan: dict[str, Any], u: Units, size: str):
-    e = plan["elevation"]
-    no_dem = e.get("grade_source", "none") == "none"
+def elevation_chart(plan: PlanLike, u: Units, size: str) -> Figure:
+    e = as_document(plan).elevation
+    no_dem = e.grade_source == "none"
     fig = _figure(
         size, (FIGSIZE[size][0], 1.5) if no_dem else None
     )  # a message needs no chart's height
@@ -256,10 +274,10 @@ def elevation_chart(plan: dict[str, Any], u: Units, size: str):
             color="#444",
         )
         return fig
-    d = np.asarray(e["distance_m"]) / u.m_per_distance
+    d = np.asarray(e.distance_m, dtype=float) / u.m_per_distance
     ax.plot(
         d,
-        np.asarray(e["elevation_m"]) / u.m_per_elevation,
+        np.asarray(e.elevation_m, dtype=float) / u.m_per_elevation,
         color=COLORS[0],
         lw=1.6,
         label="elevation (left)",
@@ -269,7 +287,7 @@ def elevation_chart(plan: dict[str, Any], u: Units, size: str):
     ax2 = ax.twinx()
     ax2.plot(
         d,
-        100 * np.asarray(e["grade"]),
+        100 * np.asarray(e.grade, dtype=float),
         color=COLORS[1],
         lw=0.9,
         ls=(0, (4, 1.5)),
@@ -280,28 +298,29 @@ def elevation_chart(plan: dict[str, Any], u: Units, size: str):
     h1, l1 = ax.get_legend_handles_labels()
     h2, l2 = ax2.get_legend_handles_labels()
     ax.legend(h1 + h2, l1 + l2, loc="upper right", framealpha=0.9)
-    up, down = e["ascent_m"] / u.m_per_elevation, e["descent_m"] / u.m_per_elevation
+    up, down = e.ascent_m / u.m_per_elevation, e.descent_m / u.m_per_elevation
     ax.set_title(f"ascent {up:.0f} {u.elevation}, descent {down:.0f} {u.elevation}")
     return fig
 
 
-def velocity_chart(plan: dict[str, Any], u: Units, size: str):
-    v = plan["velocity"]
+def velocity_chart(plan: PlanLike, u: Units, size: str) -> Figure:
+    doc = as_document(plan)
+    v = doc.velocity
     fig = _figure(size)
     ax = fig.add_subplot()
-    t_min = np.asarray(v["time_s"]) / 60
+    t_min = np.asarray(v.time_s, dtype=float) / 60
     ax.plot(
         t_min,
-        np.asarray(v["speed_mps"]) / u.mps_per_speed,
+        np.asarray(v.speed_mps, dtype=float) / u.mps_per_speed,
         color=COLORS[0],
         lw=1.0,
         label="predicted",
     )
-    eco = (plan.get("eco") or {}).get("velocity")  # the plan's eco velocity, if it has one
-    if isinstance(eco, dict) and eco.get("time_s") and eco.get("speed_mps"):
+    eco = doc.eco.velocity if doc.eco is not None else None  # the plan's eco velocity
+    if eco is not None and eco.time_s and eco.speed_mps:
         ax.plot(
-            np.asarray(eco["time_s"]) / 60,
-            np.asarray(eco["speed_mps"]) / u.mps_per_speed,
+            np.asarray(eco.time_s, dtype=float) / 60,
+            np.asarray(eco.speed_mps, dtype=float) / u.mps_per_speed,
             color=COLORS[2],
             lw=1.0,
             ls=(0, (5, 2)),
@@ -310,19 +329,18 @@ def velocity_chart(plan: dict[str, Any], u: Units, size: str):
     ax.set_xlabel("time [min]")
     ax.set_ylabel(f"speed [{u.speed}]")
     ax.set_ylim(bottom=0)
-    ax.set_title(
-        f"{v['duration_s'] / 60:.1f} min, {u.distance_of(v['distance_m']):.2f} {u.distance}"
-    )
+    ax.set_title(f"{v.duration_s / 60:.1f} min, {u.distance_of(v.distance_m):.2f} {u.distance}")
     ax.legend(loc="upper right", framealpha=0.9)
     return fig
 
 
-def identical_soc(plan: dict[str, Any]) -> dict[str, str]:
-    """Strategy -> the earlier strategy whose SOC trace it follows within :data:`SAME_SOC`."""
+def identical_soc(strategies: Mapping[str, PlanStrategy]) -> dict[str, str]:
+    """Strategy -> the earlier strategy whose SOC trace it follows within :data:`SAME_SOC`
+    (``strategies``: a plan's, :attr:`PlanDocument.strategies`)."""
     same: dict[str, str] = {}
     seen: list[tuple[str, np.ndarray]] = []
-    for name, s in plan["strategies"].items():
-        soc = np.asarray((s.get("soc_trace") or {}).get("soc", []), dtype=float)
+    for name, s in strategies.items():
+        soc = np.asarray([] if s.soc_trace is None else s.soc_trace.soc, dtype=float)
         for other, osoc in seen:
             if (
                 osoc.shape == soc.shape
@@ -335,19 +353,22 @@ def identical_soc(plan: dict[str, Any]) -> dict[str, str]:
     return same
 
 
-def soc_chart(plan: dict[str, Any], u: Units, size: str):
+def soc_chart(plan: PlanLike, u: Units, size: str) -> Figure:
+    strategies = as_document(plan).strategies
     fig = _figure(size)
     ax = fig.add_subplot()
-    same = identical_soc(plan)
+    same = identical_soc(strategies)
     ref_drawn = False
-    n = len(plan["strategies"])
-    for i, (name, s) in enumerate(plan["strategies"].items()):
-        tr = s.get("soc_trace") or {}
-        d = np.asarray(tr.get("distance_m", []), dtype=float) / u.m_per_distance
-        if not ref_drawn and tr.get("soc_ref"):
+    n = len(strategies)
+    for i, (name, s) in enumerate(strategies.items()):
+        tr = s.soc_trace
+        if tr is None:
+            continue
+        d = np.asarray(tr.distance_m, dtype=float) / u.m_per_distance
+        if not ref_drawn and tr.soc_ref:
             ax.plot(
                 d,
-                tr["soc_ref"],
+                np.asarray(tr.soc_ref, dtype=float),
                 color="#888",
                 lw=4,
                 alpha=0.45,
@@ -360,7 +381,7 @@ def soc_chart(plan: dict[str, Any], u: Units, size: str):
         every = (step * i // max(n, 1), step)  # staggered markers: coinciding lines still show each
         ax.plot(
             d,
-            tr.get("soc", []),
+            np.asarray(tr.soc, dtype=float),
             color=COLORS[i % len(COLORS)],
             lw=1.5,
             ls=LINESTYLES[i % len(LINESTYLES)],
@@ -378,17 +399,18 @@ def soc_chart(plan: dict[str, Any], u: Units, size: str):
     return fig
 
 
-def co2_chart(plan: dict[str, Any], u: Units, size: str):
+def co2_chart(plan: PlanLike, u: Units, size: str) -> Figure:
+    doc = as_document(plan)
     fig = _figure(size)
     ax = fig.add_subplot()
-    names = list(plan["strategies"])
-    dist = max(u.distance_of(plan["trip"]["distance_m"] or 0.0), 1e-9)
-    fuel = [(plan["strategies"][n].get("fuel_co2_g") or 0.0) / dist for n in names]
-    grid = [(plan["strategies"][n].get("grid_co2_g") or 0.0) / dist for n in names]
+    names = list(doc.strategies)
+    dist = max(u.distance_of(doc.trip.distance_m), 1e-9)
+    fuel = [(doc.strategies[n].fuel_co2_g or 0.0) / dist for n in names]
+    grid = [(doc.strategies[n].grid_co2_g or 0.0) / dist for n in names]
     x = np.arange(len(names))
     ax.bar(x, fuel, color="#7f7f7f", label="fuel (tailpipe)")
     # the grid term's meaning follows the plan's CO2 basis (thesis 3.3 by default)
-    wall = (plan.get("co2") or {}).get("basis", plan.get("co2_basis")) == "wall"
+    wall = doc.co2 is not None and doc.co2.basis == "wall"
     grid_label = "grid (recharge at the wall)" if wall else "battery energy spent (grid intensity)"
     ax.bar(x, grid, bottom=fuel, color="#2ca02c", label=grid_label)
     for i in range(len(names)):
@@ -401,13 +423,13 @@ def co2_chart(plan: dict[str, Any], u: Units, size: str):
     return fig
 
 
-def eco_chart(plan: dict[str, Any], u: Units, size: str):
+def eco_chart(plan: PlanLike, u: Units, size: str) -> Figure:
     """Predicted and eco speed against distance, with the posted limit and the stops (the eco
     velocity of the plan, when it has one)."""
-    eco = plan.get("eco")
-    fig = _figure(size, None if eco else (FIGSIZE[size][0], 1.5))
+    eco = as_document(plan).eco
+    fig = _figure(size, None if eco is not None else (FIGSIZE[size][0], 1.5))
     ax = fig.add_subplot()
-    if not eco:
+    if eco is None:
         ax.set_axis_off()
         ax.text(
             0.5,
@@ -418,41 +440,41 @@ def eco_chart(plan: dict[str, Any], u: Units, size: str):
             transform=ax.transAxes,
         )
         return fig
-    ch = eco["chart"]
+    ch = eco.chart
 
-    def dist(xs):
+    def dist(xs: Any) -> np.ndarray:
         return np.asarray(xs, dtype=float) / u.m_per_distance
 
-    def speed(xs):
+    def speed(xs: Any) -> np.ndarray:
         return np.asarray(xs, dtype=float) / u.mps_per_speed
 
     ax.step(
-        dist(ch["speed_limit"]["distance_m"]),
-        speed(ch["speed_limit"]["speed_mps"]),
+        dist(ch.speed_limit.distance_m),
+        speed(ch.speed_limit.speed_mps),
         where="post",
         color="#999",
         lw=1.0,
         label="speed limit",
     )
     ax.plot(
-        dist(ch["predicted"]["distance_m"]),
-        speed(ch["predicted"]["speed_mps"]),
+        dist(ch.predicted.distance_m),
+        speed(ch.predicted.speed_mps),
         color=COLORS[0],
         lw=1.0,
-        label=f"predicted ({eco['predicted_time_s'] / 60:.1f} min)",
+        label=f"predicted ({eco.predicted_time_s / 60:.1f} min)",
     )
     ax.plot(
-        dist(ch["eco"]["distance_m"]),
-        speed(ch["eco"]["speed_mps"]),
+        dist(ch.eco.distance_m),
+        speed(ch.eco.speed_mps),
         color=COLORS[2],
         lw=1.3,
         ls=(0, (5, 1.5)),
-        label=f"eco ({eco['eco_time_s'] / 60:.1f} min)",
+        label=f"eco ({eco.eco_time_s / 60:.1f} min)",
     )
-    if ch.get("stop_distance_m"):
+    if ch.stop_distance_m:
         ax.plot(
-            dist(ch["stop_distance_m"]),
-            np.zeros(len(ch["stop_distance_m"])),
+            dist(ch.stop_distance_m),
+            np.zeros(len(ch.stop_distance_m)),
             "v",
             color=COLORS[1],
             ms=6,
@@ -463,17 +485,15 @@ def eco_chart(plan: dict[str, Any], u: Units, size: str):
     ax.set_ylabel(f"speed [{u.speed}]")
     ax.set_ylim(bottom=0)
     saved = ", ".join(
-        f"{n} {v['percent']:.1f} %"
-        for n, v in eco.get("co2_saved", {}).items()
-        if v.get("percent") is not None
+        f"{n} {v.percent:.1f} %" for n, v in eco.co2_saved.items() if v.percent is not None
     )
     sep = "\n" if size == "narrow" else "; "
-    laps = int(ch.get("laps") or 1)
+    laps = ch.laps
     lap = f"{sep}round trip 1 of {laps} (the others repeat its road)" if laps > 1 else ""
-    if laps > 1 and ch.get("lap_m"):
-        ax.set_xlim(0, dist(ch["lap_m"]))
+    if laps > 1 and ch.lap_m:
+        ax.set_xlim(0, float(dist(ch.lap_m)))
     ax.set_title(
-        f"time slack {eco['time_slack']:g}" + (f"{sep}CO2 saved: {saved}" if saved else "") + lap
+        f"time slack {eco.time_slack:g}" + (f"{sep}CO2 saved: {saved}" if saved else "") + lap
     )
     fig.legend(
         loc="outside lower center", ncols=4 if size == "wide" else 2, frameon=False
@@ -497,34 +517,37 @@ ENERGY_SEGMENTS = (
 )
 
 
-def energy_chart(plan: dict[str, Any], u: Units, size: str):
+def energy_chart(plan: PlanLike, u: Units, size: str) -> Figure:
     """Where each strategy's energy went (:mod:`simcore.audit`): one horizontal stacked bar
     per strategy, the sinks in Wh per distance unit; the sources (fuel, battery, descents and
     the kinetic energy returned) are written beside each bar."""
+    doc = as_document(plan)
     fig = _figure(size, (FIGSIZE[size][0], FIGSIZE[size][1] + (0.6 if size == "narrow" else 0.0)))
     ax = fig.add_subplot()
-    names = [n for n, s in plan["strategies"].items() if s.get("energy_audit")]
+    # the audit's terms are generated fields (simcore.audit.TERMS): read by name
+    audits: dict[str, Any] = {
+        n: s.energy_audit.kwh for n, s in doc.strategies.items() if s.energy_audit
+    }
+    names = list(audits)
     if not names:
         ax.text(0.5, 0.5, "no energy audit in this plan", ha="center", va="center")
         ax.set_axis_off()
         return fig
-    dist = max(u.distance_of(plan["trip"]["distance_m"] or 0.0), 1e-9)
+    dist = max(u.distance_of(doc.trip.distance_m), 1e-9)
     y = np.arange(len(names))[::-1]
     left = np.zeros(len(names))
     for term, label, color in ENERGY_SEGMENTS:
-        wh = np.array(
-            [plan["strategies"][n]["energy_audit"]["kwh"][term] * 1000.0 / dist for n in names]
-        )
+        wh = np.array([getattr(audits[n], term) * 1000.0 / dist for n in names])
         wh = np.maximum(wh, 0.0)
         if not np.any(wh > 0):
             continue
         ax.barh(y, wh, left=left, color=color, label=label, height=0.6)
         left += wh
     for i, n in enumerate(names):
-        k = plan["strategies"][n]["energy_audit"]["kwh"]
-        fuel, batt = k["fuel"] * 1000.0 / dist, k["battery"] * 1000.0 / dist
+        k = audits[n]
+        fuel, batt = k.fuel * 1000.0 / dist, k.battery * 1000.0 / dist
         # what the sinks draw on besides fuel and battery: descents and kinetic energy given back
-        back = -(k["grade_down"] + min(k["kinetic"], 0.0)) * 1000.0 / dist
+        back = -(k.grade_down + min(k.kinetic, 0.0)) * 1000.0 / dist
         ax.text(
             left[i],
             y[i],
@@ -540,10 +563,11 @@ def energy_chart(plan: dict[str, Any], u: Units, size: str):
     return fig
 
 
-def chart_svg(plan: dict[str, Any], name: str, u: Units, size: str, region=None) -> str:
+def chart_svg(plan: PlanLike, name: str, u: Units, size: str, region: Region | None = None) -> str:
     """One chart as an ``<svg>`` element (no XML prolog)."""
     import matplotlib
 
+    plan = as_document(plan)
     with matplotlib.rc_context(_rc(size)):
         if name == "route":
             fig = route_chart(plan, u, size, region)

@@ -19,10 +19,16 @@ from __future__ import annotations
 import datetime as dt
 from functools import lru_cache
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from app.services.charts import PLOTS, SIZES, chart_svg, identical_soc
+from app.schemas.plan_document import ChargeDepletion, PlanDocument
+from app.services.charts import PLOTS, SIZES, PlanLike, as_document, chart_svg, identical_soc
 from app.services.units import UNIT_SYSTEMS, Units, units_for
+
+if TYPE_CHECKING:
+    import jinja2
+
+    from gis.regions import Region
 
 TEMPLATES = Path(__file__).resolve().parents[1] / "templates"
 CAPTIONS = {
@@ -44,7 +50,9 @@ __all__ = [
     "PLOTS",
     "SIZES",
     "UNIT_SYSTEMS",
+    "PlanLike",
     "UnknownPlotError",
+    "as_document",
     "environment",
     "plot_svg",
     "report_html",
@@ -58,7 +66,7 @@ class UnknownPlotError(LookupError):
 
 
 @lru_cache(maxsize=1)
-def environment():
+def environment() -> jinja2.Environment:
     """The Jinja2 environment of the pages (autoescape on for every template)."""
     import jinja2
 
@@ -78,7 +86,7 @@ def environment():
     return env
 
 
-def _region(name: str):
+def _region(name: str) -> Region | None:
     from gis.regions import load_region
 
     try:
@@ -87,85 +95,90 @@ def _region(name: str):
         return None
 
 
-def plan_units(plan: dict[str, Any], system: str | None) -> Units:
-    region = _region(plan.get("region", ""))
+def plan_units(plan: PlanLike, system: str | None) -> Units:
+    region = _region(as_document(plan).region)
     return units_for(system, getattr(region, "country", None))
 
 
-def report_plots(plan: dict[str, Any]) -> tuple[str, ...]:
+def report_plots(plan: PlanLike) -> tuple[str, ...]:
     """The charts the report shows: the eco velocity only when the plan has one."""
-    return tuple(n for n in PLOTS if n != "eco" or plan.get("eco"))
+    eco = as_document(plan).eco
+    return tuple(n for n in PLOTS if n != "eco" or eco is not None)
 
 
-def plot_svg(plan: dict[str, Any], name: str, units: Units, size: str = "wide") -> str:
+def plot_svg(plan: PlanLike, name: str, units: Units, size: str = "wide") -> str:
     """One chart as an ``<svg>`` element (no XML prolog)."""
     if name not in PLOTS:
         raise UnknownPlotError(name)
-    region = _region(plan.get("region", "")) if name == "route" else None
-    return chart_svg(plan, name, units, size, region)
+    doc = as_document(plan)
+    region = _region(doc.region) if name == "route" else None
+    return chart_svg(doc, name, units, size, region)
 
 
-def _rows(plan: dict[str, Any], u: Units) -> list[dict[str, Any]]:
-    same = identical_soc(plan)
+def _rows(plan: PlanDocument, u: Units) -> list[dict[str, Any]]:
+    same = identical_soc(plan.strategies)
     rows = []
-    for name, s in plan["strategies"].items():
-        co2_kg = (s.get("co2_g") or 0.0) / 1000.0
-        fuel_gal = s.get("fuel_gal")
+    for name, s in plan.strategies.items():
         rows.append(
             {
                 "name": name,
                 "same_as": same.get(name),
-                "co2_rate": u.co2_rate_of(s.get("co2_g_per_mi")),
-                "co2_mass": co2_kg / u.kg_per_mass,
-                "fuel": None if fuel_gal is None else fuel_gal * u.gal_to_fuel,
-                "grid_kwh": s.get("grid_energy_kwh"),
-                "soc_final": s.get("soc_final"),
-                "soc_ref_mse": s.get("soc_ref_mse"),
-                "shortfall_steps": s.get("shortfall_steps") or 0,
-                "explanation": s.get("charge_depletion") or s.get("explanation"),
+                "co2_rate": u.co2_rate_of(s.co2_g_per_mi),
+                "co2_mass": (s.co2_g or 0.0) / 1000.0 / u.kg_per_mass,
+                "fuel": None if s.fuel_gal is None else s.fuel_gal * u.gal_to_fuel,
+                "grid_kwh": s.grid_energy_kwh,
+                "soc_final": s.soc_final,
+                "soc_ref_mse": s.soc_ref_mse,
+                "shortfall_steps": s.shortfall_steps or 0,
             }
         )
     return rows
 
 
-def _eco_rows(plan: dict[str, Any], u: Units) -> list[dict[str, Any]]:
+def _mass(co2_g: float | None, u: Units) -> float | None:
+    return None if co2_g is None else co2_g / 1000.0 / u.kg_per_mass
+
+
+def _eco_rows(plan: PlanDocument, u: Units) -> list[dict[str, Any]]:
     """The eco table: each strategy's CO2 on the predicted and on the eco velocity."""
-    eco = plan.get("eco") or {}
+    eco = plan.eco
+    if eco is None:
+        return []
     rows = []
-    for name, e in (eco.get("strategies") or {}).items():
-        pred = plan["strategies"].get(name) or {}
-        saved = (eco.get("co2_saved") or {}).get(name) or {}
+    for name, e in eco.strategies.items():
+        pred = plan.strategies.get(name)
+        saved = eco.co2_saved.get(name)
         rows.append(
             {
                 "name": name,
-                "predicted": None
-                if pred.get("co2_g") is None
-                else pred["co2_g"] / 1000.0 / u.kg_per_mass,
-                "eco": None if e.get("co2_g") is None else e["co2_g"] / 1000.0 / u.kg_per_mass,
-                "eco_rate": u.co2_rate_of(e.get("co2_g_per_mi")),
-                "saved_percent": saved.get("percent"),
-                "soc_final": e.get("soc_final"),
+                "predicted": None if pred is None else _mass(pred.co2_g, u),
+                "eco": _mass(e.co2_g, u),
+                "eco_rate": u.co2_rate_of(e.co2_g_per_mi),
+                "saved_percent": None if saved is None else saved.percent,
+                "soc_final": e.soc_final,
             }
         )
     return rows
 
 
-def derived_co2_basis(plan: dict[str, Any]) -> str | None:
+def derived_co2_basis(plan: PlanDocument) -> str | None:
     """The CO2 factors the plan used, read back from its own totals (fuel CO2 / fuel volume,
     grid CO2 / wall energy), when the plan does not state them itself."""
     fuel = next(
         (
-            (s["fuel_co2_g"] / s["fuel_gal"])
-            for s in plan["strategies"].values()
-            if (s.get("fuel_gal") or 0) > 1e-6 and s.get("fuel_co2_g") is not None
+            s.fuel_co2_g / s.fuel_gal
+            for s in plan.strategies.values()
+            if s.fuel_gal is not None and s.fuel_gal > 1e-6 and s.fuel_co2_g is not None
         ),
         None,
     )
     grid = next(
         (
-            (s["grid_co2_g"] / s["grid_energy_kwh"])
-            for s in plan["strategies"].values()
-            if (s.get("grid_energy_kwh") or 0) > 1e-6 and s.get("grid_co2_g") is not None
+            s.grid_co2_g / s.grid_energy_kwh
+            for s in plan.strategies.values()
+            if s.grid_energy_kwh is not None
+            and s.grid_energy_kwh > 1e-6
+            and s.grid_co2_g is not None
         ),
         None,
     )
@@ -177,20 +190,18 @@ def derived_co2_basis(plan: dict[str, Any]) -> str | None:
     return ("CO2 counts " + " and ".join(parts) + " (thesis 3.3).") if parts else None
 
 
-def charge_depletion_sentences(cd: dict[str, Any] | None) -> list[str]:
+def charge_depletion_sentences(cd: ChargeDepletion | None) -> list[str]:
     """What the plan's charge-depletion block means, as sentences a person reads.
 
-    ``cd`` is the plan's ``charge_depletion`` (:meth:`Plan.charge_depletion_json`); a plan
-    stored before it existed may hold a plain text instead.
+    ``cd`` is the plan's ``charge_depletion`` (:meth:`Plan.charge_depletion_json`; a plan
+    stored with a plain text there reads it as ``note``, :mod:`app.documents`).
     """
-    if not cd:
+    if cd is None:
         return []
-    if isinstance(cd, str):
-        return [cd]
     out = []
-    floor = cd.get("soc_ref_end")
-    ae_end = cd.get("all_electric_end_soc")
-    if cd.get("within_all_electric_range"):
+    floor = cd.soc_ref_end
+    ae_end = cd.all_electric_end_soc
+    if cd.within_all_electric_range:
         out.append(
             "This trip is within the all-electric range: driven on the battery alone it would end "
             f"at SOC {ae_end:.2f}, above the floor, so no strategy can deplete to the floor and the "
@@ -210,34 +221,33 @@ def charge_depletion_sentences(cd: dict[str, Any] | None) -> list[str]:
             + tail
             + f", so the charge-depletion plan spends the battery down to the floor, SOC {floor:.2f}."
         )
-    if cd.get("dp_terminal") == "floor" and cd.get("dp_terminal_reached") is not None:
+    if cd.dp_terminal == "floor" and cd.dp_terminal_reached is not None:
         out.append(
             "The DP plan ends at the floor."
-            if cd["dp_terminal_reached"]
+            if cd.dp_terminal_reached
             else "The DP plan does not reach the floor on this trip."
         )
-    if cd.get("equivalence_factor") is not None:
+    if cd.equivalence_factor is not None:
         out.append(
             f"Equivalence factor of the DP plan (its co-state, for an on-board A-ECMS): "
-            f"s = {cd['equivalence_factor']:.3f}."
+            f"s = {cd.equivalence_factor:.3f}."
         )
-    if cd.get("note"):
-        out.append(str(cd["note"]))
+    if cd.note:
+        out.append(cd.note)
     return out
 
 
 def report_context(
     plan_id: str,
     created_at: float,
-    plan: dict[str, Any],
+    plan: PlanLike,
     svgs: dict[tuple[str, str], str],
     u: Units,
 ) -> dict[str, Any]:
-    r, trip = plan["route"], plan["trip"]
-    roads = " → ".join(
-        dict.fromkeys(i.get("name") or i.get("ref") or "(unnamed)" for i in r["itinerary"])
-    )
-    best = min(plan["strategies"].items(), key=lambda kv: kv[1].get("co2_g") or float("inf"))[0]
+    doc = as_document(plan)
+    r, trip = doc.route, doc.trip
+    roads = " → ".join(dict.fromkeys(i.name or i.ref or "(unnamed)" for i in r.itinerary))
+    best = min(doc.strategies.items(), key=lambda kv: kv[1].co2_g or float("inf"))[0]
     figures = [
         {
             "name": n,
@@ -245,30 +255,28 @@ def report_context(
             "wide": svgs[(n, "wide")],
             "narrow": svgs[(n, "narrow")],
         }
-        for n in report_plots(plan)
+        for n in report_plots(doc)
     ]
+    caption = doc.co2.caption if doc.co2 is not None else None
     return {
         "plan_id": plan_id,
-        "plan": plan,
+        "plan": doc,
         "u": u,
         "route": r,
         "trip": trip,
         "roads": roads,
         "when": dt.datetime.fromtimestamp(created_at, dt.UTC).strftime("%Y-%m-%d %H:%M UTC"),
-        "rows": _rows(plan, u),
-        "eco_rows": _eco_rows(plan, u),
+        "rows": _rows(doc, u),
+        "eco_rows": _eco_rows(doc, u),
         "best": best,
         "figures": figures,
         "soc_ref_text": SOC_REF_TEXT,
         "other_units": "us" if u.system == "si" else "si",
-        "no_dem": plan["elevation"].get("grade_source", "none") == "none",
+        "no_dem": doc.elevation.grade_source == "none",
         "co2_basis": " ".join(
-            t if t.endswith(".") else t + "."
-            for t in ((plan.get("co2") or {}).get("caption"), derived_co2_basis(plan))
-            if t
-        )
-        or plan.get("co2_basis"),
-        "charge_depletion": " ".join(charge_depletion_sentences(plan.get("charge_depletion"))),
+            t if t.endswith(".") else t + "." for t in (caption, derived_co2_basis(doc)) if t
+        ),
+        "charge_depletion": " ".join(charge_depletion_sentences(doc.charge_depletion)),
         "base": f"/v1/plans/{plan_id}",
     }
 
@@ -276,7 +284,7 @@ def report_context(
 def report_html(
     plan_id: str,
     created_at: float,
-    plan: dict[str, Any],
+    plan: PlanLike,
     svgs: dict[tuple[str, str], str],
     u: Units,
 ) -> str:

@@ -16,6 +16,7 @@ from sqlalchemy import (
     select,
 )
 
+from app.documents import stamp_plan, upgrade_plan
 from app.store.base import UNFINISHED, StoreBase
 from app.store.packing import pack_plan, unpack_plan
 from app.store.tables import jobs, plans, purged_plans, revisions
@@ -32,7 +33,7 @@ def _plan_row(
     api_key_id: str | None,
 ) -> dict[str, Any]:
     request_json = json.dumps(request)
-    plan_z = pack_plan(plan)
+    plan_z = pack_plan(stamp_plan(plan))  # the document's version (app.documents)
     trip = plan.get("trip") or {}
     return {
         "id": plan_id,
@@ -52,10 +53,11 @@ def _number(x: Any) -> float | None:
 
 
 def _plan_doc(plan_json: str, plan_z: bytes | None) -> dict[str, Any]:
-    """A stored plan: compressed (revision 0008 on) or JSON text (rows from before)."""
-    if plan_z is not None:
-        return unpack_plan(bytes(plan_z))
-    return json.loads(plan_json)
+    """A stored plan in the current document version: compressed (revision 0008 on) or JSON
+    text (rows from before), upgraded from the version it was stored in
+    (:func:`app.documents.upgrade_plan`)."""
+    doc = unpack_plan(bytes(plan_z)) if plan_z is not None else json.loads(plan_json)
+    return upgrade_plan(doc)
 
 
 class PlanStore(StoreBase):
@@ -77,7 +79,9 @@ class PlanStore(StoreBase):
     def get_plan(
         self, plan_id: str, api_key_id: str | None = None
     ) -> tuple[float, dict[str, Any]] | None:
-        """The plan, or None; with ``api_key_id`` only a plan that key made (else None)."""
+        """The plan, or None; with ``api_key_id`` only a plan that key made (else None). The
+        plan is in the current document version (``schema_version``, :mod:`app.documents`),
+        whichever version stored it."""
         q = select(plans.c.created_at, plans.c.plan_json, plans.c.plan_z).where(
             plans.c.id == plan_id
         )
@@ -96,7 +100,7 @@ class PlanStore(StoreBase):
             row = db.execute(q).first()
         return None if row is None else float(row.created_at)
 
-    def _json_value(self, column, *path: str):
+    def _json_value(self, column: Any, *path: str) -> Any:
         """One value inside a JSON text column, in SQL: SQLite ``json_extract``, PostgreSQL
         ``#>>`` on the text cast to ``jsonb``."""
         if self.dialect == "postgresql":

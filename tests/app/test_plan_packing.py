@@ -91,7 +91,8 @@ def test_packing_round_trips_on_both_databases(store):
     }
     store.save_plan("p1", {"region": "columbus"}, plan)
     _, back = store.get_plan("p1")
-    assert {k: v for k, v in back.items() if k != "traces"} == {
+    # the store stamps the document's version (#22 item 3); the rest reads back as written
+    assert {k: v for k, v in back.items() if k != "traces"} == {"schema_version": 1} | {
         k: v for k, v in plan.items() if k != "traces"
     }
     for name in ("a", "b"):

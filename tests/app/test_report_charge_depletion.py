@@ -3,6 +3,8 @@ the plan's JSON block (found in a screenshot: the block was printed as a Python 
 
 from __future__ import annotations
 
+from app.documents import upgrade_plan
+from app.schemas import ChargeDepletion
 from app.services.reports import charge_depletion_sentences, report_context
 
 LONG = {
@@ -17,7 +19,7 @@ LONG = {
 
 
 def test_a_trip_past_the_all_electric_range_reads_as_sentences():
-    text = " ".join(charge_depletion_sentences(LONG))
+    text = " ".join(charge_depletion_sentences(ChargeDepletion(**LONG)))
     assert "longer than the all-electric range" in text
     assert "SOC 0.03 before the end" in text and "floor, SOC 0.25" in text
     assert "The DP plan ends at the floor." in text
@@ -28,25 +30,26 @@ def test_a_trip_past_the_all_electric_range_reads_as_sentences():
 
 def test_a_trip_within_the_all_electric_range_says_the_floor_is_out_of_reach():
     short = LONG | {"within_all_electric_range": True, "all_electric_end_soc": 0.81}
-    text = " ".join(charge_depletion_sentences(short))
+    text = " ".join(charge_depletion_sentences(ChargeDepletion(**short)))
     assert "within the all-electric range" in text and "SOC 0.81" in text
     assert "longer than" not in text
 
 
 def test_old_plans_with_a_text_and_plans_without_the_block():
-    assert charge_depletion_sentences("a stored sentence") == ["a stored sentence"]
+    # a plain text is read as the block's note by the one upgrade of older plans
+    # (app.documents), no longer at every read; the sentences stay the same
+    old = upgrade_plan({"route": {}, "strategies": {}, "charge_depletion": "a stored sentence"})
+    cd = ChargeDepletion.model_validate(old["charge_depletion"])
+    assert charge_depletion_sentences(cd) == ["a stored sentence"]
     assert charge_depletion_sentences(None) == []
 
 
 def test_the_report_context_carries_text_not_the_dict(monkeypatch):
-    plan = {
-        "route": {"itinerary": [{"name": "Kinnear Road"}]},
-        "trip": {},
-        "strategies": {"dp": {"co2_g": 1.0}},
-        "elevation": {"grade_source": "none"},
-        "co2": {"caption": "CO2 basis: battery energy spent at 567 g/kWh"},
-        "charge_depletion": LONG,
-    }
+    from tests.app.test_plan_document import fixture_document
+
+    plan = fixture_document()  # a whole plan (the report reads typed fields)
+    plan["co2"]["caption"] = "CO2 basis: battery energy spent at 567 g/kWh"
+    plan["charge_depletion"] = LONG
     import app.services.reports as R
 
     monkeypatch.setattr(R, "report_plots", lambda plan: ())

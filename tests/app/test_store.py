@@ -50,6 +50,9 @@ PLAN = {
     "strategies": {"dp": {"co2_g_per_mi": 174.31234567890123, "soc": [0.9, 0.312]}},
     "note": "é ✓",
 }
+#: PLAN as the store keeps it: stamped with the plan document's version (app.documents; the
+#: store versions what it writes since #22 item 3), every other field as written
+STORED = {"schema_version": 1, **PLAN}
 
 
 def test_plan_reads_back_identical_and_deletes(store):
@@ -57,7 +60,7 @@ def test_plan_reads_back_identical_and_deletes(store):
     created = store.save_plan("p1", {"origin": [1, 2]}, PLAN)
     assert t0 <= created <= time.time()
     got_created, got = store.get_plan("p1")
-    assert json.dumps(got) == json.dumps(PLAN) and got_created == created
+    assert json.dumps(got) == json.dumps(STORED) and got_created == created
     assert store.count_plans() == 1
     assert store.delete_plan("p1") and store.get_plan("p1") is None
     assert not store.delete_plan("p1")
@@ -115,7 +118,7 @@ def test_lease_rule_retries_then_interrupts_and_never_both(store):
     assert not store.fail_job("a", {"detail": "late"}, attempt=1)
     assert store.get_plan("a") is None
     assert store.finish_job("a", {}, {"from": "attempt 2"}, attempt=2)
-    assert store.get_plan("a")[1] == {"from": "attempt 2"}
+    assert store.get_plan("a")[1] == {"schema_version": 1, "from": "attempt 2"}
     # with no attempts left an expired job fails as interrupted, and stays failed
     store.create_job("b", "plan", {}, owner="server-a", lease_s=30.0)
     assert store.recover_expired(1, now=time.time() + 31) == (0, 1)
@@ -138,8 +141,8 @@ def test_plans_and_jobs_are_read_back_only_by_their_api_key(store):
     store.create_job("k", "plan", {}, owner="me", lease_s=30.0, api_key_id="alice")
     assert store.get_job("k", "bob") is None and store.get_job("k", "alice")["id"] == "k"
     assert store.finish_job("k", {}, PLAN, attempt=1)
-    assert store.get_plan("k", "bob") is None and store.get_plan("k", "alice")[1] == PLAN
-    assert store.get_plan("k")[1] == PLAN  # without keys (None) every plan is readable
+    assert store.get_plan("k", "bob") is None and store.get_plan("k", "alice")[1] == STORED
+    assert store.get_plan("k")[1] == STORED  # without keys (None) every plan is readable
     assert not store.delete_plan("k", "bob") and store.get_plan("k") is not None
     assert store.delete_plan("k", "alice") and store.get_plan("k") is None
 
@@ -177,7 +180,12 @@ def test_a_store_of_the_first_release_is_migrated_in_place(tmp_path):
         )
     s = Store(path)
     assert s.revision() == head()
-    assert s.get_plan("old") == (1700000000.5, PLAN)
+    # a plan of the first release (no schema_version) reads upgraded: the sections it predates
+    # are null, every field it has is unchanged (app.documents, version 0 -> 1)
+    upgraded = STORED | dict.fromkeys(
+        ("co2", "preset", "charge_depletion", "eco", "route_comparison")
+    )
+    assert s.get_plan("old") == (1700000000.5, upgraded)
     assert s.recover_expired(1) == (0, 1)  # a job the old server left running reads interrupted
     assert s.get_job("run")["error"]["type"].endswith("job-interrupted")
     s.close()

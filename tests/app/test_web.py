@@ -345,18 +345,21 @@ def test_report_with_dem_and_identical_lines(client):
 
 
 def test_identical_soc_detection():
+    from app.schemas import PlanStrategy, SocTrace
     from app.services.charts import identical_soc
 
     base = list(np.linspace(0.95, 0.3, 50))
-    plan = {
-        "strategies": {
-            "a": {"soc_trace": {"soc": base}},
-            "b": {"soc_trace": {"soc": [x + 0.001 for x in base]}},
-            "c": {"soc_trace": {"soc": [x + 0.01 for x in base]}},
-            "d": {"soc_trace": {"soc": [x - 0.0005 for x in base]}},
-        }
+
+    def strategy(name: str, soc: list[float]) -> PlanStrategy:  # a plan's typed strategy
+        return PlanStrategy(strategy=name, soc_trace=SocTrace(distance_m=[], soc=soc, soc_ref=[]))
+
+    strategies = {
+        "a": strategy("a", base),
+        "b": strategy("b", [x + 0.001 for x in base]),
+        "c": strategy("c", [x + 0.01 for x in base]),
+        "d": strategy("d", [x - 0.0005 for x in base]),
     }
-    assert identical_soc(plan) == {"b": "a", "d": "a"}
+    assert identical_soc(strategies) == {"b": "a", "d": "a"}
 
 
 def test_svg_is_csp_safe_and_ids_are_prefixed():
