@@ -12,6 +12,7 @@ import importlib
 import os
 import re
 import sys
+from typing import Any, NoReturn
 
 #: A number, or comma-separated numbers, that may begin with a minus sign: a ``LAT,LON``
 #: pair (``-33.9,18.4``) or a sweep axis (``--soc-init -0.1,0.5``). No option starts with a
@@ -29,12 +30,12 @@ class Parser(argparse.ArgumentParser):
     flags are added lazily (:func:`app.commands.strategy_flags.add_lazily`).
     """
 
-    def _parse_optional(self, arg_string):
+    def _parse_optional(self, arg_string: str) -> Any:  # argparse's private tuple
         if _COORDINATE.match(arg_string):
             return None
         return super()._parse_optional(arg_string)
 
-    def error(self, message: str):
+    def error(self, message: str) -> NoReturn:
         """One line that says what is wrong, and where the options are (not the whole usage:
         ``plan``'s is 26 lines, issue #26 item 6); exit code 2 as argparse's."""
         self.exit(2, f"{self.prog}: error: {message}\n(options: {self.prog} --help)\n")

@@ -14,6 +14,7 @@ from __future__ import annotations
 import logging
 import time
 from contextlib import asynccontextmanager
+from typing import TYPE_CHECKING, Any
 
 from fastapi import FastAPI
 from fastapi_offline import FastAPIOffline
@@ -26,6 +27,9 @@ from app.services.jobs import JobRunner, warm_up
 from app.services.metrics import Metrics
 from app.settings import Settings, get_settings
 from app.store import Store
+
+if TYPE_CHECKING:
+    from collections.abc import AsyncIterator, Iterator
 
 log = logging.getLogger("phev_planner.api")
 
@@ -89,7 +93,7 @@ def _extra_schemas(app: FastAPI) -> None:
 
     regions_seen: list[tuple[str, ...]] = [()]
 
-    def openapi():
+    def openapi() -> dict[str, Any]:
         from app.services.catalogue import region_ids
 
         regions = tuple(region_ids())
@@ -145,7 +149,7 @@ class _JobEvents:
     def __init__(self, runner: JobRunner) -> None:
         self.runner = runner
 
-    def collect(self):
+    def collect(self) -> Iterator[Any]:
         from prometheus_client.core import CounterMetricFamily
 
         fam = CounterMetricFamily(
@@ -188,7 +192,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     metrics.registry.register(_JobEvents(services.runner))
 
     @asynccontextmanager
-    async def lifespan(app: FastAPI):
+    async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         await run_in_threadpool(_startup, services)
         try:
             yield

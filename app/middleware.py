@@ -17,6 +17,7 @@ from __future__ import annotations
 import asyncio
 import json
 import time
+from typing import TYPE_CHECKING
 
 from starlette.exceptions import HTTPException
 
@@ -30,6 +31,11 @@ from app.security import (
     KeyRing,
     needs_key,
 )
+
+if TYPE_CHECKING:
+    from starlette.types import ASGIApp, Message, Receive, Scope, Send
+
+    from app.services.metrics import Metrics
 
 #: Media types of request bodies, by path (default: JSON only).
 BODY_TYPES: dict[str, tuple[str, ...]] = {
@@ -77,8 +83,8 @@ def _has_body(headers: dict[str, str]) -> bool:
 class LimitsAndMetrics:
     def __init__(
         self,
-        app,
-        metrics,
+        app: ASGIApp,
+        metrics: Metrics,
         max_body_bytes: int,
         body_timeout_s: float = 30.0,
         keyring: KeyRing | None = None,
@@ -94,7 +100,9 @@ class LimitsAndMetrics:
         self.keyring = keyring or KeyRing([], 60, 10)
         self.page_csp = page_csp
 
-    async def _send_problem(self, scope, send, p: ApiProblem, close: bool = False) -> None:
+    async def _send_problem(
+        self, scope: Scope, send: Send, p: ApiProblem, close: bool = False
+    ) -> None:
         body = json.dumps(
             problem(p.status, p.slug, p.title, p.detail, scope.get("path"), **p.extra)
         ).encode()
@@ -108,7 +116,7 @@ class LimitsAndMetrics:
         await send({"type": "http.response.start", "status": p.status, "headers": headers})
         await send({"type": "http.response.body", "body": body})
 
-    def _security_headers(self, path: str, message) -> None:
+    def _security_headers(self, path: str, message: Message) -> None:
         headers = list(message.get("headers", []))
         have = {k.lower() for k, _ in headers}
         ctype = (
@@ -127,7 +135,7 @@ class LimitsAndMetrics:
             headers.append((b"content-security-policy", csp.encode()))
         message["headers"] = headers
 
-    async def __call__(self, scope, receive, send):
+    async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
         if scope["type"] != "http":
             return await self.app(scope, receive, send)
         t0 = time.perf_counter()
@@ -135,7 +143,7 @@ class LimitsAndMetrics:
         started = [False]
         path = scope.get("path", "")
 
-        async def send_wrapper(message):
+        async def send_wrapper(message: Message) -> None:
             if message["type"] == "http.response.start":
                 status[0] = message["status"]
                 started[0] = True
@@ -170,7 +178,7 @@ class LimitsAndMetrics:
             self.metrics.requests.labels(method, rpath, str(status[0])).inc()
             self.metrics.latency.labels(method, rpath).observe(time.perf_counter() - t0)
 
-    def _shed(self, scope, path: str) -> ApiProblem | None:
+    def _shed(self, scope: Scope, path: str) -> ApiProblem | None:
         """The 503 of a request the server sheds, or None (probes are never shed)."""
         if path in PROBE_PATHS:
             return None
@@ -194,7 +202,7 @@ class LimitsAndMetrics:
             )
         return None
 
-    def _admit(self, scope, headers: dict[str, str], path: str) -> None:
+    def _admit(self, scope: Scope, headers: dict[str, str], path: str) -> None:
         """Head size, key, rate limit, body size by Content-Length and media type; raises ApiProblem.
 
         The head size is checked here as well as in the protocol (``app/server.py``): h11 bounds
@@ -247,13 +255,13 @@ class LimitsAndMetrics:
                     f"{repr(mt) if mt else 'without a Content-Type'}",
                 )
 
-    async def _run(self, scope, receive, send, started) -> None:
+    async def _run(self, scope: Scope, receive: Receive, send: Send, started: list[bool]) -> None:
         limit, timeout_s = self.max_body_bytes, self.body_timeout_s
         deadline = time.monotonic() + timeout_s
         seen = [0]
         body_done = [False]
 
-        async def receive_wrapper():
+        async def receive_wrapper() -> Message:
             if body_done[0]:
                 return await receive()  # after the body: only http.disconnect, no deadline
             remaining = deadline - time.monotonic()

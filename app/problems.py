@@ -11,12 +11,17 @@ from __future__ import annotations
 
 import logging
 import uuid
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from fastapi import Request
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
 from starlette.exceptions import HTTPException as StarletteHTTPException
+
+if TYPE_CHECKING:
+    from fastapi import FastAPI
+    from starlette.applications import Starlette
+    from starlette.types import Scope
 
 PROBLEM_MEDIA_TYPE = "application/problem+json"
 TYPE_PREFIX = "urn:phev-planner:problem:"
@@ -176,7 +181,7 @@ def malformed_json(cause: BaseException | None) -> ApiProblem:
 HTTP_METHODS = ("GET", "HEAD", "POST", "PUT", "PATCH", "DELETE")
 
 
-def allowed_methods(app, scope) -> list[str]:
+def allowed_methods(app: Starlette, scope: Scope) -> list[str]:
     """Every method some route of this path answers (Starlette's own 405 names only the first
     matching route's, e.g. GET of ``/v1/elevation`` but not its POST)."""
     from starlette.routing import Match
@@ -189,19 +194,19 @@ def allowed_methods(app, scope) -> list[str]:
     return allowed
 
 
-def install(app) -> None:
+def install(app: FastAPI) -> None:
     """Exception handlers that turn every error into problem+json."""
 
     @app.exception_handler(ApiProblem)
-    async def _api_problem(request: Request, exc: ApiProblem):
+    async def _api_problem(request: Request, exc: ApiProblem) -> JSONResponse:
         return problem_response(exc, request)
 
     @app.exception_handler(RequestValidationError)
-    async def _validation(request: Request, exc: RequestValidationError):
+    async def _validation(request: Request, exc: RequestValidationError) -> JSONResponse:
         return problem_response(validation_problem(exc), request)
 
     @app.exception_handler(StarletteHTTPException)
-    async def _http(request: Request, exc: StarletteHTTPException):
+    async def _http(request: Request, exc: StarletteHTTPException) -> JSONResponse:
         titles = {
             404: "Not found",
             405: "Method not allowed",
@@ -236,7 +241,7 @@ def install(app) -> None:
         )
         return problem_response(p, request)
 
-    async def _domain(request: Request, exc: Exception):
+    async def _domain(request: Request, exc: Exception) -> JSONResponse:
         p = problem_for(exc)
         if p is None:
             p = log_bug(exc, f"{request.method} {request.url.path}")
@@ -254,5 +259,5 @@ def install(app) -> None:
     # answers 500 problem+json; this handler is the last resort behind it.
 
     @app.exception_handler(Exception)
-    async def _bug(request: Request, exc: Exception):
+    async def _bug(request: Request, exc: Exception) -> JSONResponse:
         return problem_response(log_bug(exc, f"{request.method} {request.url.path}"), request)

@@ -38,13 +38,18 @@ import ipaddress
 import json
 import logging
 import time
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from uvicorn.protocols.http.h11_impl import H11Protocol
 
 from app.problems import PROBLEM_MEDIA_TYPE, problem
 from app.security import PROBE_PATHS
 from app.settings import Settings
+
+if TYPE_CHECKING:
+    import asyncio
+
+    from starlette.types import Message, Receive, Scope, Send
 
 
 def _raw_problem(status: int, reason: str, slug: str, title: str, detail: str) -> bytes:
@@ -107,11 +112,11 @@ def _refusing(app: Any, slug: str, detail: str) -> Any:
     """An ASGI app that answers probes and marks every other request refused (the middleware
     answers it 503 with the security headers); the connection closes after the response."""
 
-    async def refuse(scope, receive, send):
+    async def refuse(scope: Scope, receive: Receive, send: Send) -> None:
         if scope["type"] != "http":
             return await app(scope, receive, send)
 
-        async def closing_send(message):
+        async def closing_send(message: Message) -> None:
             if message["type"] == "http.response.start":
                 headers = [
                     (k, v) for k, v in message.get("headers", []) if k.lower() != b"connection"
@@ -142,7 +147,7 @@ class GuardedH11Protocol(H11Protocol):
     #: (problem slug, detail) when the connection was refused for overload
     refusal: tuple[str, str] | None = None
 
-    def connection_made(self, transport) -> None:
+    def connection_made(self, transport: asyncio.Transport) -> None:  # type: ignore[override]
         super().connection_made(transport)
         self.idle_since = time.monotonic()
         self._admit_connection()

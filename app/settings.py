@@ -7,7 +7,7 @@ from __future__ import annotations
 
 from functools import lru_cache
 from pathlib import Path
-from typing import Annotated, Literal
+from typing import Annotated, Any, Literal
 
 from pydantic import Field, field_validator, model_validator
 from pydantic_settings import BaseSettings, NoDecode, SettingsConfigDict
@@ -209,7 +209,7 @@ class Settings(BaseSettings):
 
     @field_validator("cors_origins", "api_keys", mode="before")
     @classmethod
-    def _comma_list(cls, v):
+    def _comma_list(cls, v: Any) -> Any:
         """``PHEV_API_KEYS=a:HEX,b:HEX`` or a JSON list."""
         if isinstance(v, str):
             v = v.strip()

@@ -159,6 +159,7 @@ class PointRunner:
 
     def problem(self, params: dict[str, Any]):
         from simcore.problem import TripProblem
+        from simcore.simulate import co2_settings
 
         key = (
             params["cycle"],
@@ -182,9 +183,9 @@ class PointRunner:
             self.vehicle(params),
             soc_init=params["soc_init"],
             soc_min=params["soc_min"],
-            grid_co2_g_per_kwh=params["grid_co2_g_per_kwh"],
-            co2_basis=params["co2_basis"],
-            charger_efficiency=params["charger_efficiency"],
+            co2=co2_settings(
+                params["grid_co2_g_per_kwh"], params["co2_basis"], params["charger_efficiency"]
+            ),
         )
         self._problems[key] = prob
         while len(self._problems) > self.max_problems:

@@ -9,6 +9,7 @@ from __future__ import annotations
 import time
 from typing import Any
 
+from simcore.co2 import DEFAULT_CO2_BASIS, Co2BasisError, Co2Settings
 from simcore.cycles import DriveCycle
 from simcore.problem import (
     InvalidOptionError,
@@ -21,10 +22,12 @@ from simcore.problem import (
 from simcore.vehicle import Vehicle
 
 __all__ = [
+    "Co2Settings",
     "InvalidOptionError",
     "StepDemand",
     "StrategyResult",
     "TripProblem",
+    "co2_settings",
     "replay",
     "simulate",
     "step_soc",
@@ -39,10 +42,8 @@ def simulate(
     soc_init: float | None = None,
     soc_min: float | None = None,
     soc_max: float | None = None,
-    grid_co2_g_per_kwh: float | None = None,
+    co2: Co2Settings | None = None,
     control_step_w: float = 1000.0,
-    co2_basis: str | None = None,
-    charger_efficiency: float | None = None,
     **strategy_options: Any,
 ) -> StrategyResult:
     """Simulate one strategy on one cycle.
@@ -54,11 +55,10 @@ def simulate(
     strategy : str
         A registered name (:func:`simcore.strategies.list_strategies`).
     soc_init, soc_min, soc_max : float [-], optional
-    grid_co2_g_per_kwh : float [g/kWh], optional
-    co2_basis : {"battery", "wall"}, optional
-        What the grid term prices (:mod:`simcore.co2`; default ``"battery"``, the thesis's).
-    charger_efficiency : float [-], optional
-        Of the wall basis (default the vehicle's).
+    co2 : Co2Settings, optional
+        Grid intensity [g/kWh], what the grid term prices and the charger efficiency of the
+        wall basis, as one value (:mod:`simcore.co2`; default: the battery basis, the thesis's,
+        with the vehicle file's intensity). From three separate values: :func:`co2_settings`.
     control_step_w : float [W]
         Control resolution of the candidate table.
     **strategy_options
@@ -74,9 +74,28 @@ def simulate(
         soc_init=soc_init,
         soc_min=soc_min,
         soc_max=soc_max,
-        grid_co2_g_per_kwh=grid_co2_g_per_kwh,
         control_step_w=control_step_w,
-        co2_basis=co2_basis,
-        charger_efficiency=charger_efficiency,
+        co2=co2,
     )
     return strat.solve(problem, started=t0)
+
+
+def co2_settings(
+    grid_co2_g_per_kwh: float | None = None,
+    co2_basis: str | None = None,
+    charger_efficiency: float | None = None,
+) -> Co2Settings:
+    """Return the :class:`simcore.co2.Co2Settings` of three separate values.
+
+    For a command line's or a sweep point's values; a bad one is an
+    :class:`InvalidOptionError` naming it, as :meth:`TripProblem.create` reports it.
+    ``co2_basis`` None: the default basis.
+    """
+    try:
+        return Co2Settings(
+            grid_co2_g_per_kwh=grid_co2_g_per_kwh,
+            basis=DEFAULT_CO2_BASIS if co2_basis is None else str(co2_basis),
+            charger_efficiency=charger_efficiency,
+        )
+    except Co2BasisError as exc:
+        raise InvalidOptionError(str(exc)) from None

@@ -11,9 +11,12 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from app.commands._output import print_listing, print_rows, print_summary
+
+if TYPE_CHECKING:
+    from collections.abc import Sequence
 
 
 def register(subparsers: Any) -> None:
@@ -102,7 +105,7 @@ def register(subparsers: Any) -> None:
     rm.set_defaults(func=run_remove)
 
 
-def _bounds(b) -> str:
+def _bounds(b: Sequence[float]) -> str:
     return f"lon {b[0]:.4f}..{b[2]:.4f}, lat {b[1]:.4f}..{b[3]:.4f}"
 
 

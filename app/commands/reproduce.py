@@ -14,9 +14,12 @@ import platform
 import sys
 import time
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from app.commands._help import description
+
+if TYPE_CHECKING:
+    from collections.abc import Sequence
 
 
 def register(subparsers: Any) -> None:
@@ -63,7 +66,15 @@ def run(args: argparse.Namespace) -> int:
     return 0 if out["n_failed"] == 0 else 1
 
 
-def _plan_eco(region, origin, destination, via, round_trips, strategies, time_slack):
+def _plan_eco(
+    region: str,
+    origin: tuple[float, float],
+    destination: tuple[float, float],
+    via: Sequence[tuple[float, float]],
+    round_trips: int | None,
+    strategies: Sequence[str],
+    time_slack: float,
+) -> dict[str, Any]:
     """One plan with the eco velocity, as :func:`research.eco.eco_runs` asks for it."""
     from app.services.planner import PlanOptions, plan
 

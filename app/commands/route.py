@@ -4,8 +4,12 @@ from __future__ import annotations
 
 import argparse
 import json
+from typing import TYPE_CHECKING
 
 from app.vocabulary import ROUTE_COSTS
+
+if TYPE_CHECKING:
+    import argparse
 
 
 def latlon(text: str) -> tuple[float, float]:
@@ -17,7 +21,7 @@ def latlon(text: str) -> tuple[float, float]:
     return lat, lon
 
 
-def register(subparsers) -> None:
+def register(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser(
         "route",
         help="shortest or fastest route between two points",
@@ -64,7 +68,7 @@ def register(subparsers) -> None:
     p.set_defaults(func=run)
 
 
-def run(args) -> int:
+def run(args: argparse.Namespace) -> int:
     from gis.regions import load_region
     from gis.routing import route
 

@@ -3,7 +3,10 @@
 from __future__ import annotations
 
 import argparse
-from typing import Any
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    import socket
 
 
 def register(subparsers: Any) -> None:
@@ -86,7 +89,7 @@ def run(args: argparse.Namespace) -> int:
     class Server(uvicorn.Server):
         """uvicorn's server, saying so once its sockets listen (after the warm-up)."""
 
-        async def startup(self, sockets=None):
+        async def startup(self, sockets: list[socket.socket] | None = None) -> None:
             warm = self.lifespan.startup  # the app's start-up (the warm-up), then the sockets
 
             async def warm_then_quiet() -> None:

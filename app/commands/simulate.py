@@ -6,7 +6,7 @@ import argparse
 import csv
 import json
 import sys
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from app.commands.strategy_flags import (
     add_co2_basis_flags,
@@ -15,6 +15,9 @@ from app.commands.strategy_flags import (
     list_strategy_names,
     strategy_options,
 )
+
+if TYPE_CHECKING:
+    from simcore.vehicle import Vehicle
 
 
 def register(subparsers: Any) -> None:
@@ -81,6 +84,7 @@ def register(subparsers: Any) -> None:
 def run(args: argparse.Namespace) -> int:
     from simcore.cycles import load_cycle, load_cycle_csv
     from simcore.problem import InvalidOptionError, TripProblem
+    from simcore.simulate import co2_settings
     from simcore.strategies import get_strategy, select_options
 
     if args.repeat < 1:
@@ -103,9 +107,7 @@ def run(args: argparse.Namespace) -> int:
         _vehicle(args.vehicle),
         soc_init=args.soc_init,
         soc_min=args.soc_min,
-        grid_co2_g_per_kwh=args.grid_co2_g_per_kwh,
-        co2_basis=args.co2_basis,
-        charger_efficiency=args.charger_efficiency,
+        co2=co2_settings(args.grid_co2_g_per_kwh, args.co2_basis, args.charger_efficiency),
         **problem_kw,
     )
     result = strategy.solve(problem)
@@ -131,7 +133,7 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _vehicle(arg: str):
+def _vehicle(arg: str) -> Vehicle:
     """A vehicle TOML file by path, else a bundled or stored vehicle id."""
     from pathlib import Path
 

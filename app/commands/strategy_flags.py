@@ -14,7 +14,10 @@ from __future__ import annotations
 
 import argparse
 from collections.abc import Callable, Iterable
-from typing import Any
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from collections.abc import Sequence
 
 Adder = Callable[[argparse.ArgumentParser], None]
 
@@ -34,9 +37,11 @@ class _LazyFlags:
         for add in pending:
             add(self)
 
-    def parse_known_args(self, args=None, namespace=None):
+    def parse_known_args(
+        self, args: Sequence[str] | None = None, namespace: argparse.Namespace | None = None
+    ) -> tuple[argparse.Namespace, list[str]]:
         self._materialise()
-        return super().parse_known_args(args, namespace)
+        return super().parse_known_args(args, namespace)  # type: ignore[misc]  # a mixin
 
     def format_help(self) -> str:
         self._materialise()

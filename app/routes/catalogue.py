@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import logging
+from typing import TYPE_CHECKING, Any
 
 from fastapi import APIRouter
 from starlette.concurrency import run_in_threadpool
@@ -12,11 +13,16 @@ from app.problems import ApiProblem
 from app.routes import ERRORS
 from app.schemas import CycleDetail, CycleInfo, RegionInfo, StrategyInfo
 
+if TYPE_CHECKING:
+    from collections.abc import Iterable
+
+    from app.deps import Services
+
 log = logging.getLogger("phev_planner.api")
 router = APIRouter(prefix="/v1", tags=["catalogue"], responses={k: ERRORS[k] for k in (404, 500)})
 
 
-def _not_found(kind: str, name: str, known) -> ApiProblem:
+def _not_found(kind: str, name: str, known: Iterable[str]) -> ApiProblem:
     return ApiProblem(
         404,
         f"unknown-{kind}",
@@ -26,7 +32,7 @@ def _not_found(kind: str, name: str, known) -> ApiProblem:
 
 
 @router.get("/cycles", response_model=list[CycleInfo], summary="Bundled drive cycles and traces")
-async def list_cycles(svc: ServicesDep):
+async def list_cycles(svc: ServicesDep) -> list[dict[str, Any]]:
     return list(svc.catalogue["cycles"].values())
 
 
@@ -45,14 +51,14 @@ def _cycle_detail(name: str, info: dict) -> dict:
 @router.get(
     "/cycles/{name}", response_model=CycleDetail, summary="One drive cycle with its samples"
 )
-async def get_cycle(name: str, svc: ServicesDep):
+async def get_cycle(name: str, svc: ServicesDep) -> dict[str, Any]:
     cycles = svc.catalogue["cycles"]
     if name not in cycles:
         raise _not_found("cycle", name, cycles)
     return await run_in_threadpool(_cycle_detail, name, cycles[name])
 
 
-def _region_summaries(svc) -> dict[str, dict]:
+def _region_summaries(svc: Services) -> dict[str, dict[str, Any]]:
     """Bundled regions (loaded at start-up) and the user's, read from the regions folder now:
     a region added with `phev-planner regions add` while the server runs is listed at once."""
     from gis.regions import list_user_regions, load_region
@@ -75,14 +81,14 @@ def _region_summaries(svc) -> dict[str, dict]:
     response_model=list[RegionInfo],
     summary="Bundled and user regions (road bounds, DEM coverage, attribution)",
 )
-async def list_regions(svc: ServicesDep):
+async def list_regions(svc: ServicesDep) -> list[dict[str, Any]]:
     """``bounds_deg`` is the road network's extent; ``dem`` gives the DEM's own bounds and the
     share of road nodes it covers (null without a DEM)."""
     return list((await run_in_threadpool(_region_summaries, svc)).values())
 
 
 @router.get("/regions/{name}", response_model=RegionInfo, summary="One region")
-async def get_region(name: str, svc: ServicesDep):
+async def get_region(name: str, svc: ServicesDep) -> dict[str, Any]:
     regions = await run_in_threadpool(_region_summaries, svc)
     if name not in regions:
         raise _not_found("region", name, regions)
@@ -92,7 +98,7 @@ async def get_region(name: str, svc: ServicesDep):
 @router.get(
     "/strategies", response_model=list[StrategyInfo], summary="Registered power-split strategies"
 )
-async def list_strategies(svc: ServicesDep):
+async def list_strategies(svc: ServicesDep) -> list[dict[str, Any]]:
     """Each strategy with its options (type, default, bounds, description), from the
     strategies' own options models: the same options the plan and simulation requests take."""
     return list(svc.catalogue["strategies"].values())

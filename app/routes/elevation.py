@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Annotated
+from typing import Annotated, Any
 
 import numpy as np
 from fastapi import APIRouter, Query
@@ -27,7 +27,7 @@ GET_MAX_POINTS = 150
 POINT_MAX_CHARS = 32
 
 
-def _f(x, digits=3) -> list[float | None]:
+def _f(x: Any, digits: int = 3) -> list[float | None]:
     return [
         None if not np.isfinite(v) else round(float(v), digits) for v in np.asarray(x, dtype=float)
     ]
@@ -92,7 +92,7 @@ async def get_elevation(
             pattern=ID_PATTERN,
         ),
     ] = "portland",
-):
+) -> dict[str, Any]:
     """Bilinear DEM elevation at each point; with two or more points also the grade of each
     segment (rise/run, assigned to the point that ends it) and the ascent/descent.
 
@@ -168,7 +168,7 @@ def _polyline(body: ElevationPolyline, max_points: int) -> dict:
 @router.post(
     "/elevation", response_model=ElevationOut, summary="Elevation and grade along a polyline"
 )
-async def post_elevation(body: ElevationPolyline, svc: ServicesDep):
+async def post_elevation(body: ElevationPolyline, svc: ServicesDep) -> dict[str, Any]:
     """Samples the DEM every ``spacing_m`` along the polyline, bridges voids up to 100 m,
     smooths over 150 m and differentiates: elevation, grade (rise/run, clipped to ±0.30),
     ascent and descent, and ``grade_source``."""

@@ -17,7 +17,7 @@ import threading
 from collections.abc import Callable
 from functools import lru_cache
 from pathlib import Path
-from typing import Annotated, Any
+from typing import TYPE_CHECKING, Annotated, Any
 
 from fastapi import APIRouter, Request
 from fastapi import Path as PathParam
@@ -30,6 +30,11 @@ from app.problems import ApiProblem
 from app.routes import ERRORS
 from app.services.labels import STRATEGY_LABELS
 
+if TYPE_CHECKING:
+    from starlette.responses import Response
+
+    from app.deps import Services
+
 log = logging.getLogger("phev_planner.pages")
 router = APIRouter(responses={k: ERRORS[k] for k in (404, 422, 500)})
 
@@ -41,7 +46,7 @@ ROAD_TOLERANCE_M = 5.0
 _roads_lock = threading.Lock()
 
 
-def _catalogue(svc) -> dict[str, Any]:
+def _catalogue(svc: Services) -> dict[str, Any]:
     return svc.catalogue or {}
 
 
@@ -88,7 +93,7 @@ async def index(svc: ServicesDep) -> HTMLResponse:
     return HTMLResponse(html)
 
 
-def _stored_vehicles(svc, known: set[str]) -> list[dict[str, str]]:
+def _stored_vehicles(svc: Services, known: set[str]) -> list[dict[str, str]]:
     """Vehicles posted to ``POST /v1/vehicles`` (as ``GET /v1/vehicles`` lists them)."""
     try:
         stored = svc.store.list_vehicles()
@@ -150,7 +155,7 @@ def _geojson_response(
 )
 async def get_region_roads(
     name: Annotated[str, PathParam(max_length=100)], svc: ServicesDep, request: Request
-):
+) -> Response:
     """The roads of a bundled region for drawing a map without tiles: each road once,
     simplified with Douglas-Peucker to 5 m, coordinates to 1e-5 deg; with the region's
     attribution (© OpenStreetMap contributors), which must be shown with the map. Sent gzip
@@ -193,7 +198,7 @@ def _basemap(name: str) -> tuple[bytes, str]:
 )
 async def get_region_basemap(
     name: Annotated[str, PathParam(max_length=100)], svc: ServicesDep, request: Request
-):
+) -> Response:
     """What the plan page draws under and over the roads so a person can tell where they are:
     the road names (one feature per road class and name, simplified to 5 m), water and parks
     from the region's own OpenStreetMap file, and the region's outline. Built when the region

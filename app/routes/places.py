@@ -4,7 +4,7 @@ places, addresses); ``GET /v1/regions/{name}/nearest``: the road a point snaps t
 
 from __future__ import annotations
 
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated, Any
 
 from fastapi import APIRouter, Query
 from fastapi import Path as PathParam
@@ -15,6 +15,9 @@ from app.problems import ApiProblem
 from app.routes import ERRORS
 from app.services.catalogue import ID_PATTERN
 from gis.places import KINDS, MAX_QUERY_CHARS, MAX_RESULTS
+
+if TYPE_CHECKING:
+    from gis.regions import Region
 
 router = APIRouter(
     prefix="/v1", tags=["catalogue"], responses={k: ERRORS[k] for k in (404, 422, 500)}
@@ -37,7 +40,7 @@ class NearestRoad(BaseModel):
     highway: str = Field(description="OSM highway class")
 
 
-def _region(name: str):
+def _region(name: str) -> Region:
     """The region of the path: an unknown name is a 404 listing the known ones."""
     from app.services.catalogue import get_region, region_ids
     from gis.errors import UnknownRegionError
@@ -89,7 +92,7 @@ async def search_places(
         ),
     ],
     limit: Annotated[int, Query(ge=1, le=MAX_RESULTS, description="most results")] = 10,
-):
+) -> list[dict[str, Any]]:
     """Names from the region's own OpenStreetMap data, best match first: streets (a point on
     the road), intersections of two named roads (the shared node), and named places and
     addresses where the extract has them. An empty list when nothing matches well (score
@@ -113,7 +116,7 @@ async def nearest_road(
     name: Annotated[str, PathParam(max_length=64, pattern=ID_PATTERN)],
     lat_deg: Annotated[float, Query(ge=-90, le=90)],
     lon_deg: Annotated[float, Query(ge=-180, le=180)],
-):
+) -> dict[str, Any]:
     """The routable road a plan from this point would start on (the same snapping rules as
     a plan), the point on it and its name. A point outside the region or farther than the
     snap limit from any road is a 422 saying so."""

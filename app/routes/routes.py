@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from typing import Annotated
+from typing import Annotated, Any
 
 from fastapi import APIRouter, Query
 from starlette.concurrency import run_in_threadpool
@@ -36,7 +36,9 @@ def parse_latlon(text: str, field: str) -> tuple[float, float]:
     return lat, lon
 
 
-def _route(region_name: str, a, b, cost: str) -> dict:
+def _route(
+    region_name: str, a: tuple[float, float], b: tuple[float, float], cost: str
+) -> dict[str, Any]:
     from app.services.catalogue import get_region, get_vehicle
     from gis.routing import route
 
@@ -76,7 +78,7 @@ async def get_route(
         str, Query(description="region (`GET /v1/regions`)", max_length=64, pattern=ID_PATTERN)
     ] = "columbus",
     cost: Annotated[RouteCost, Query(description="what the route minimises")] = "distance",
-):
+) -> dict[str, Any]:
     """The least-cost route (uniform-cost search on the OpenStreetMap road graph): a GeoJSON
     LineString Feature whose properties give ``length_m``, ``time_s`` (the ETA: cruise, turns,
     signals and stops, as the predicted drive will take them), the

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Annotated, Any
+from typing import TYPE_CHECKING, Annotated, Any
 
 import numpy as np
 from fastapi import APIRouter, Query, Request
@@ -17,6 +17,11 @@ from app.schemas import SimulationOut, SimulationRequest
 from app.services.catalogue import ID_PATTERN, get_vehicle
 from app.services.jobs import run_simulation
 from app.services.preflight import check_dp, check_soc_window, check_steps
+
+if TYPE_CHECKING:
+    from concurrent.futures import Future
+
+    from simcore.cycles import DriveCycle
 
 router = APIRouter(
     prefix="/v1",
@@ -92,7 +97,7 @@ def select_options(name: str, opts: dict[str, Any]) -> dict[str, Any]:
     return select(name, opts)
 
 
-def _build_cycle(req: SimulationRequest, max_points: int):
+def _build_cycle(req: SimulationRequest, max_points: int) -> DriveCycle:
     from simcore.cycles import DriveCycle, load_cycle, load_cycle_csv
 
     if req.cycle is not None:
@@ -128,7 +133,7 @@ def _build_cycle(req: SimulationRequest, max_points: int):
     return cycle
 
 
-def _check_bounds(cycle, field: str) -> None:
+def _check_bounds(cycle: DriveCycle, field: str) -> None:
     """The bounds of ``Profile`` on the cycle as it will run (a CSV profile, after ``repeat``
     and ``round_trip``): 422 naming the first sample outside them."""
     from app.schemas import profile_bounds_error
@@ -156,7 +161,7 @@ async def _queue(
     strategies: str | None,
     vehicle: str | None,
     api_key: str | None = None,
-):
+) -> tuple[Future[Any], SimulationRequest, DriveCycle]:
     """Parse and check the body, build the cycle and queue the work; (future, request, cycle)."""
     s = svc.settings
     try:
@@ -242,7 +247,7 @@ async def create_simulation(
             pattern=ID_PATTERN,
         ),
     ] = None,
-):
+) -> Any:
     """Run each strategy on a bundled cycle (`cycle`), a JSON profile (`profile`: `time_s`,
     `speed_mps`, optional `grade`) or a CSV profile (`profile_csv`, or the whole body as
     `text/csv` with the options in the query string). A profile the vehicle cannot follow is

@@ -5,13 +5,16 @@ TOML, parsed and checked into the document to store (:mod:`app.routes.vehicles` 
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from pydantic import BaseModel, ConfigDict, Field, JsonValue, ValidationError
 
 from app.problems import ApiProblem, malformed_json
 from app.services.catalogue import ID_PATTERN
 from simcore.vehicle_schema import VehicleSpec
+
+if TYPE_CHECKING:
+    from collections.abc import Iterable
 
 
 class VehicleDocument(VehicleSpec):
@@ -55,7 +58,7 @@ Lookup = Callable[[str], "dict[str, Any] | None"]
 TOML_MEDIA_TYPES = ("application/toml",)
 
 
-def _invalid(problems, prefix: str = "") -> ApiProblem:
+def _invalid(problems: Iterable[Any], prefix: str = "") -> ApiProblem:
     """422 invalid-vehicle listing every problem with its key."""
     errors = [
         {

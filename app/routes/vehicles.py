@@ -15,7 +15,7 @@ one key cannot fill the store for the others.
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from fastapi import APIRouter, Request, Response
 from pydantic import Field
@@ -30,6 +30,9 @@ from app.routes.vehicle_body import (
     parse_vehicle_body,
 )
 from app.schemas import VehicleInfo
+
+if TYPE_CHECKING:
+    from app.deps import Services
 
 router = APIRouter(
     prefix="/v1", tags=["vehicles"], responses={k: ERRORS[k] for k in (400, 404, 413, 422, 500)}
@@ -88,7 +91,7 @@ def _links(vehicle_id: str) -> dict[str, str]:
     return {"self": f"/v1/vehicles/{vehicle_id}", "summary": f"/v1/vehicles/{vehicle_id}/summary"}
 
 
-def _create(svc, body: VehicleDocument, api_key: str | None = None) -> dict[str, Any]:
+def _create(svc: Services, body: VehicleDocument, api_key: str | None = None) -> dict[str, Any]:
     from app.services.user_vehicles import new_vehicle_id
     from simcore.vehicle import check_vehicle, vehicle_document, vehicle_from_document
 
@@ -143,7 +146,7 @@ def _create(svc, body: VehicleDocument, api_key: str | None = None) -> dict[str,
 )
 async def create_vehicle(
     request: Request, svc: ServicesDep, response: Response, api_key: ApiKeyDep
-):
+) -> dict[str, Any]:
     """Validate a vehicle and store it under a new id: a whole document (JSON, or the TOML
     file as ``application/toml``), or ``{"base": ID, "set": {KEY: VALUE}}`` (the changes of
     ``phev-planner vehicles new --set``, ``battery.capacity_kwh`` included; in TOML:
@@ -171,18 +174,18 @@ async def create_vehicle(
     return out
 
 
-def _summaries(svc, api_key: str | None) -> list[dict[str, Any]]:
+def _summaries(svc: Services, api_key: str | None) -> list[dict[str, Any]]:
     bundled = [v | {"source": "bundled"} for v in svc.catalogue["vehicles"].values()]
     return bundled + svc.store.list_vehicles(api_key)
 
 
 @router.get("/vehicles", response_model=list[VehicleInfo], summary="Bundled and stored vehicles")
-async def list_vehicles(svc: ServicesDep, api_key: ApiKeyDep):
+async def list_vehicles(svc: ServicesDep, api_key: ApiKeyDep) -> list[dict[str, Any]]:
     """The bundled vehicles and the stored ones (with API keys: the caller's key's own)."""
     return await run_in_threadpool(_summaries, svc, api_key)
 
 
-def _document(svc, vehicle_id: str, api_key: str | None) -> dict[str, Any] | None:
+def _document(svc: Services, vehicle_id: str, api_key: str | None) -> dict[str, Any] | None:
     from simcore.vehicle import load_vehicle, vehicle_document
 
     if vehicle_id in svc.catalogue["vehicles"]:
@@ -205,7 +208,9 @@ async def get_vehicle(vehicle_id: str, svc: ServicesDep, api_key: ApiKeyDep) -> 
     response_model=VehicleInfo,
     summary="One vehicle's headline numbers",
 )
-async def get_vehicle_summary(vehicle_id: str, svc: ServicesDep, api_key: ApiKeyDep):
+async def get_vehicle_summary(
+    vehicle_id: str, svc: ServicesDep, api_key: ApiKeyDep
+) -> dict[str, Any]:
     if vehicle_id in svc.catalogue["vehicles"]:
         return svc.catalogue["vehicles"][vehicle_id] | {"source": "bundled"}
     from app.services.user_vehicles import stored_vehicle
@@ -224,7 +229,7 @@ async def get_vehicle_summary(vehicle_id: str, svc: ServicesDep, api_key: ApiKey
     summary="Delete a stored vehicle",
     responses={409: ERRORS[422] | {"description": "A bundled vehicle (cannot be deleted)"}},
 )
-async def delete_vehicle(vehicle_id: str, svc: ServicesDep, api_key: ApiKeyDep):
+async def delete_vehicle(vehicle_id: str, svc: ServicesDep, api_key: ApiKeyDep) -> Response:
     if vehicle_id in svc.catalogue["vehicles"]:
         raise ApiProblem(
             409,

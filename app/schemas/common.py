@@ -4,7 +4,7 @@ the forbid-extra base, points and links."""
 from __future__ import annotations
 
 from enum import StrEnum
-from typing import Annotated
+from typing import Annotated, Any
 
 from pydantic import (
     BaseModel,
@@ -33,7 +33,7 @@ def _strategy_enum() -> type[StrEnum]:
 StrategyName = _strategy_enum()
 
 
-def VehicleId(default: str = "challenge_x_phev"):  # noqa: N802 -- reads as a type in the models
+def VehicleId(default: str = "challenge_x_phev") -> Any:  # noqa: N802 -- reads as a type in the models
     return Field(
         default,
         pattern=ID_PATTERN,
@@ -42,7 +42,7 @@ def VehicleId(default: str = "challenge_x_phev"):  # noqa: N802 -- reads as a ty
     )
 
 
-def RegionId(default: str | None = "columbus", what: str = "region"):  # noqa: N802
+def RegionId(default: str | None = "columbus", what: str = "region") -> Any:  # noqa: N802
     description = f"{what} (`GET /v1/regions`): lowercase letters, digits, `_`, `-`"
     if default is None:
         return Field(pattern=ID_PATTERN, max_length=64, description=description)

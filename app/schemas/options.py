@@ -125,7 +125,7 @@ class StrategyOptions(_StrategyOptionFields):
         return v
 
     @model_validator(mode="after")
-    def _soc(self):
+    def _soc(self) -> StrategyOptions:
         # the rules and the vehicle's defaults live in simcore.problem.soc_window (one place)
         from simcore.problem import soc_window
         from simcore.vehicle import list_vehicles, load_vehicle

@@ -123,7 +123,7 @@ class ProgressRequest(Strict):
     )
 
     @model_validator(mode="after")
-    def _one_position(self):
+    def _one_position(self) -> ProgressRequest:
         has_ll = self.lat_deg is not None or self.lon_deg is not None
         if has_ll and (self.lat_deg is None or self.lon_deg is None):
             raise ValueError("give both lat_deg and lon_deg (or distance_m instead)")

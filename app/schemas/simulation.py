@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from pydantic import (
     BaseModel,
@@ -17,6 +17,11 @@ from app.schemas.options import StrategyOptions
 from app.schemas.plan import StrategySummary
 from app.services.catalogue import CYCLE_PATTERN
 
+if TYPE_CHECKING:
+    from collections.abc import Callable
+
+    from pydantic import ValidationInfo
+
 #: Bounds of every sample of a speed profile (JSON or CSV), what each says: a road vehicle's
 #: speed [m/s] (100 m/s = 360 km/h, beyond any car on a road), a trip's times [s] (a week), a
 #: road grade [rise/run] (simcore's DriveCycle limit, 35 %). Huge but finite values overflowed
@@ -28,7 +33,7 @@ PROFILE_BOUNDS: dict[str, tuple[float, float, str]] = {
 }
 
 
-def _bounded_items(name: str):
+def _bounded_items(name: str) -> Callable[[dict[str, Any]], None]:
     """JSON-schema hook: the bounds on each item of the array (also inside ``anyOf`` when the
     field is optional)."""
     lo, hi, _ = PROFILE_BOUNDS[name]
@@ -83,7 +88,7 @@ class Profile(Strict):
 
     @field_validator("time_s", "speed_mps", "grade")
     @classmethod
-    def _bounded(cls, v: list[float] | None, info):
+    def _bounded(cls, v: list[float] | None, info: ValidationInfo) -> list[float] | None:
         if v is None:
             return v
         msg = profile_bounds_error(str(info.field_name), v)
@@ -92,7 +97,7 @@ class Profile(Strict):
         return v
 
     @model_validator(mode="after")
-    def _lengths(self):
+    def _lengths(self) -> Profile:
         n = len(self.time_s)
         if len(self.speed_mps) != n or (self.grade is not None and len(self.grade) != n):
             raise ValueError(
@@ -140,7 +145,7 @@ class SimulationRequest(StrategyOptions):
     include_trace: SBool = Field(False, description="include the per-sample SOC trace")
 
     @model_validator(mode="after")
-    def _one_source(self):
+    def _one_source(self) -> SimulationRequest:
         given = [n for n in ("cycle", "profile", "profile_csv") if getattr(self, n) is not None]
         if len(given) != 1:
             raise ValueError(

@@ -15,7 +15,11 @@ from __future__ import annotations
 
 import re
 from collections.abc import Callable
-from typing import Any
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from gis.regions import Region
+    from simcore.vehicle import Vehicle
 
 #: Vehicle and region ids: lowercase letters, digits, ``_`` and ``-``; 1-64 characters,
 #: starting with a letter or digit.
@@ -53,7 +57,7 @@ def region_ids() -> list[str]:
     return ids
 
 
-def get_vehicle(vehicle_id: str):
+def get_vehicle(vehicle_id: str) -> Vehicle:
     """The vehicle ``vehicle_id`` (a :class:`simcore.vehicle.Vehicle`).
 
     Raises
@@ -88,7 +92,7 @@ def get_vehicle(vehicle_id: str):
     )
 
 
-def get_region(region_id: str):
+def get_region(region_id: str) -> Region:
     """The region ``region_id`` (a :class:`gis.regions.Region`, loaded once per process).
 
     Raises

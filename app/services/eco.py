@@ -18,6 +18,11 @@ import numpy as np
 
 if TYPE_CHECKING:
     from gis.profile import RoadProfile
+    from simcore.cycles import DriveCycle
+    from simcore.eco_velocity import EcoRoad, EcoVelocity
+    from simcore.problem import TripProblem
+    from simcore.replan import ChargeDepletionFactor
+    from simcore.vehicle import Vehicle
 
 #: Default and largest time slack [-] (1.0: up to twice the predicted drive time).
 DEFAULT_TIME_SLACK = 0.0
@@ -25,7 +30,7 @@ MAX_TIME_SLACK = 1.0
 CHART_POINTS = 1500
 
 
-def eco_equivalence_factor(problem, **kwargs):
+def eco_equivalence_factor(problem: TripProblem, **kwargs: Any) -> ChargeDepletionFactor:
     """The factor the eco DP prices battery energy at: the charge-depletion factor of the ECMS
     with free engine starts (:func:`simcore.replan.charge_depletion_factor`,
     ``engine_start_fuel_g=0``; ``kwargs`` go to it).
@@ -58,7 +63,7 @@ def trip_eco_road(
     seed: int | None,
     round_trips: int | None,
     distance_step_m: float | None = None,
-):
+) -> EcoRoad:
     """The eco DP's road for the whole trip (one way, or out and back ``round_trips`` times)."""
     from app.services.trip import road_arguments
     from simcore.eco_velocity import DISTANCE_STEP_M, eco_road
@@ -76,7 +81,7 @@ def trip_eco_road(
 
 def trip_eco_velocity(
     prof: RoadProfile,
-    vehicle,
+    vehicle: Vehicle,
     *,
     driver: str,
     seed: int | None,
@@ -86,7 +91,7 @@ def trip_eco_velocity(
     soc_min: float,
     soc_max: float,
     name: str,
-):
+) -> tuple[EcoRoad, EcoVelocity]:
     """The trip's eco velocity within ``time_budget_s``, and the road it was planned on.
 
     On the default grid (:data:`simcore.eco_velocity.DISTANCE_STEP_M`,
@@ -108,7 +113,7 @@ def trip_eco_velocity(
         short_road_refinement,
     )
 
-    def solve(k: int):
+    def solve(k: int) -> tuple[EcoRoad, EcoVelocity]:
         road = trip_eco_road(prof, driver, seed, round_trips, DISTANCE_STEP_M / k)
         eco = eco_velocity(
             road,
@@ -172,7 +177,7 @@ ECO_TRACE_COLUMNS = {
 }
 
 
-def eco_trace(eco) -> dict[str, Any]:
+def eco_trace(eco: EcoVelocity) -> dict[str, Any]:
     """The eco profile's 1 Hz samples in the stored trace encoding
     (:data:`app.services.traces.ENCODING`): one row per second, :data:`ECO_TRACE_COLUMNS`.
     A strategy run on the cycle they make is the plan's eco run (the same samples)."""
@@ -194,9 +199,9 @@ def eco_trace(eco) -> dict[str, Any]:
 def eco_section(
     prof: RoadProfile,
     *,
-    cycle,
-    problem,
-    vehicle,
+    cycle: DriveCycle,
+    problem: TripProblem,
+    vehicle: Vehicle,
     time_slack: float,
     driver: str,
     seed: int | None,

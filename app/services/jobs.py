@@ -30,7 +30,14 @@ import traceback
 import uuid
 from concurrent.futures import Future
 from concurrent.futures.process import BrokenProcessPool
-from typing import Any
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from collections.abc import Callable
+
+    from app.settings import Settings
+    from app.store import Store
+    from simcore.cycles import DriveCycle
 
 log = logging.getLogger("phev_planner.jobs")
 
@@ -51,7 +58,7 @@ WORKER_CRASHED = {
 }
 
 
-def _store(target: str):
+def _store(target: str) -> Store:
     from app.store import Store
 
     if target not in _STORES:
@@ -187,7 +194,7 @@ def run_plan(
 
 
 def run_simulation(
-    cycle,
+    cycle: DriveCycle,
     vehicle: str,
     strategies: list[tuple[str, dict[str, Any]]],
     problem_kw: dict[str, Any],
@@ -227,7 +234,7 @@ def run_simulation(
 class JobRunner:
     """The executor, this server's jobs and their leases, and how much work is pending."""
 
-    def __init__(self, settings, store) -> None:
+    def __init__(self, settings: Settings, store: Store) -> None:
         from app.services.executors import make_executor
 
         self.settings, self.store = settings, store
@@ -289,7 +296,7 @@ class JobRunner:
             self._beat.join(5)
 
     # ---- submissions -------------------------------------------------------------------
-    def submit(self, fn, *args) -> Future:
+    def submit(self, fn: Callable[..., Any], *args: Any) -> Future:
         with self._lock:
             self.pending += 1
         try:

@@ -17,9 +17,12 @@ import base64
 import csv
 import io
 import zlib
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from simcore.problem import StrategyResult
 
 #: CSV columns: name -> (header with unit, description)
 TRACE_COLUMNS: dict[str, str] = {
@@ -61,7 +64,7 @@ def _unpack(text: str) -> np.ndarray:
     return np.frombuffer(zlib.decompress(base64.b64decode(text)), dtype="<f4").astype(np.float64)
 
 
-def step_columns(result) -> dict[str, np.ndarray]:
+def step_columns(result: StrategyResult) -> dict[str, np.ndarray]:
     """The :data:`TRACE_COLUMNS` of a :class:`simcore.simulate.StrategyResult` (n-1 steps)."""
     s = result.steps
     out = {
@@ -83,7 +86,7 @@ def step_columns(result) -> dict[str, np.ndarray]:
     return out
 
 
-def encode_trace(result) -> dict[str, Any]:
+def encode_trace(result: StrategyResult) -> dict[str, Any]:
     """A strategy result's per-step columns in the stored (compact) form."""
     cols = step_columns(result)
     return {

@@ -13,7 +13,13 @@ the document, cached per id.
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from pathlib import Path
+
+    from app.store import Store
+    from simcore.vehicle import Vehicle
 
 _STORE_PATH: list[str | None] = [None]
 _CACHE: dict[tuple[str, str, float], Any] = {}
@@ -32,7 +38,7 @@ def configure(store_path: str | None) -> None:
     _STORE_PATH[0] = str(store_path) if store_path is not None else None
 
 
-def configure_process(store_path, regions_dir) -> None:
+def configure_process(store_path: str | Path | None, regions_dir: str | Path | None) -> None:
     """Point this process's catalogue at the user's sources: stored vehicles (the plan store)
     and registered regions (the regions folder). Called by the CLI, ``create_app`` and each
     worker process at start."""
@@ -45,7 +51,7 @@ def configure_process(store_path, regions_dir) -> None:
 _STORES: dict[str, Any] = {}
 
 
-def _store():
+def _store() -> Store | None:
     """The store (opened once per process and target: opening runs the migrations)."""
     from app.store import Store
 
@@ -62,7 +68,7 @@ def stored_vehicle_ids() -> list[str]:
     return store.vehicle_ids() if store is not None else []
 
 
-def stored_vehicle(vehicle_id: str):
+def stored_vehicle(vehicle_id: str) -> Vehicle | None:
     """The :class:`simcore.vehicle.Vehicle` stored under ``vehicle_id``, or None."""
     from simcore.vehicle import vehicle_from_document
 
@@ -79,7 +85,7 @@ def stored_vehicle(vehicle_id: str):
     return _CACHE[key]
 
 
-def check_owner(store, vehicle_id: str, api_key_id: str | None) -> None:
+def check_owner(store: Store, vehicle_id: str, api_key_id: str | None) -> None:
     """With API keys, a request may name only the stored vehicles of its own key: another key's
     vehicle is unknown to it (the same 404 ``unknown-vehicle`` as a vehicle that does not
     exist, so it learns nothing of other keys). Bundled vehicles are everyone's."""
@@ -94,7 +100,7 @@ def check_owner(store, vehicle_id: str, api_key_id: str | None) -> None:
         )
 
 
-def lookup_vehicle(vehicle_id: str):
+def lookup_vehicle(vehicle_id: str) -> Vehicle:
     """A bundled vehicle by id, else a stored one; raises ``UnknownVehicleError`` (listing ids)."""
     from simcore.vehicle import UnknownVehicleError, list_vehicles, load_vehicle
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import json
 import time
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from sqlalchemy import (
     and_,
@@ -18,6 +18,9 @@ from sqlalchemy import (
 from app.store.base import UNFINISHED, StoreBase
 from app.store.plans import _plan_row
 from app.store.tables import jobs, plans
+
+if TYPE_CHECKING:
+    from sqlalchemy import ColumnElement
 
 RESTART_REASON = "the server running this job stopped before it finished; submit the plan again"
 
@@ -66,7 +69,7 @@ class JobStore(StoreBase):
                 )
             )
 
-    def _fence(self, job_id: str, attempt: int | None):
+    def _fence(self, job_id: str, attempt: int | None) -> ColumnElement[bool]:
         cond = and_(jobs.c.id == job_id, jobs.c.status.in_(UNFINISHED))
         return cond if attempt is None else and_(cond, jobs.c.attempts == attempt)
 

@@ -7,7 +7,7 @@ import pytest
 
 from simcore.cycles import DriveCycle, load_cycle
 from simcore.problem import engine_start_steps
-from simcore.simulate import InvalidOptionError, TripProblem, simulate
+from simcore.simulate import Co2Settings, InvalidOptionError, TripProblem, co2_settings, simulate
 from simcore.strategies import UnknownStrategyError, get_strategy
 from simcore.units import M_PER_MI
 
@@ -109,7 +109,7 @@ def test_co2_is_fuel_plus_grid(udds6):
 def test_grid_intensity_override_changes_only_grid_share():
     cyc = load_cycle("udds")
     a = simulate(cyc, strategy="ev_cs")
-    b = simulate(cyc, strategy="ev_cs", grid_co2_g_per_kwh=0.0)
+    b = simulate(cyc, strategy="ev_cs", co2=Co2Settings(grid_co2_g_per_kwh=0.0))
     assert b.co2.co2_g == pytest.approx(a.co2.fuel_co2_g)
 
 
@@ -128,13 +128,19 @@ def test_shortfall_is_recorded_not_dropped():
         dict(soc_min=0.96),
         dict(soc_init=0.2, soc_min=0.25),
         dict(soc_init=1.2),
-        dict(grid_co2_g_per_kwh=-1.0),
         dict(control_step_w=0.0),
     ],
 )
 def test_bad_options(kwargs):
     with pytest.raises(InvalidOptionError):
         simulate(load_cycle("udds"), strategy="ev_cs", **kwargs)
+
+
+def test_a_bad_co2_setting():
+    # the three CO2 settings are one value since #22 item 6 (simulate(co2=...)); a bad one
+    # given separately is still the InvalidOptionError naming it
+    with pytest.raises(InvalidOptionError, match="grid_co2_g_per_kwh"):
+        simulate(load_cycle("udds"), strategy="ev_cs", co2=co2_settings(grid_co2_g_per_kwh=-1.0))
 
 
 def test_unknown_strategy():
