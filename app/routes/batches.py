@@ -156,7 +156,7 @@ def _unknown_vehicles(svc: Services, body: BatchRequest, api_key: str | None) ->
         }
     },
 )
-async def create_batch(body: BatchRequest, svc: ServicesDep, api_key: ApiKeyDep):
+async def create_batch(body: BatchRequest, svc: ServicesDep, api_key: ApiKeyDep) -> JSONResponse:
     """Up to 1,000 trips (origin, destination, optional via points, vehicle id, initial SOC,
     strategies) planned on the executor, a few trips per worker task. Per trip: the CO2, fuel,
     grid energy and end SOC of each strategy, or -- a point off every region's map, an
@@ -243,7 +243,7 @@ async def create_batch(body: BatchRequest, svc: ServicesDep, api_key: ApiKeyDep)
     operation_id="get_batch",
     responses={200: {"description": "The batch", "links": BATCH_LINKS}},
 )
-async def get_batch(batch_id: str, svc: ServicesDep, api_key: ApiKeyDep):
+async def get_batch(batch_id: str, svc: ServicesDep, api_key: ApiKeyDep) -> dict[str, Any]:
     """`running` (with `done` of `trips`, `errors` and `progress`) -> `succeeded` (every trip
     has its row) or `failed` (the server stopped; the rows done so far stay readable)."""
     return batch_out(await _load(svc, batch_id, api_key))
@@ -295,7 +295,7 @@ async def get_batch_results(
         str | None,
         Query(pattern=r"^(ok|error)$", description="only rows with this status"),
     ] = None,
-):
+) -> dict[str, Any]:
     """One row per trip, in the order of the request's trips: `status: ok` with each
     strategy's `co2_g`, `fuel_gal`, `grid_energy_kwh`, `soc_final`..., or `status: error` with
     the `problem`. `links.next` (and `next_cursor`) while more rows are stored; while the batch
@@ -366,7 +366,7 @@ _TABLE_DOC = (
         409: ERRORS[409],
     },
 )
-async def get_batch_results_csv(batch_id: str, svc: ServicesDep, api_key: ApiKeyDep):
+async def get_batch_results_csv(batch_id: str, svc: ServicesDep, api_key: ApiKeyDep) -> Response:
     from app.services.fleet_batch import to_csv
 
     rows = await _finished_rows(svc, batch_id, api_key)
@@ -389,7 +389,9 @@ async def get_batch_results_csv(batch_id: str, svc: ServicesDep, api_key: ApiKey
         409: ERRORS[409],
     },
 )
-async def get_batch_results_parquet(batch_id: str, svc: ServicesDep, api_key: ApiKeyDep):
+async def get_batch_results_parquet(
+    batch_id: str, svc: ServicesDep, api_key: ApiKeyDep
+) -> Response:
     from app.services.fleet_batch import to_parquet
 
     rows = await _finished_rows(svc, batch_id, api_key)

@@ -223,7 +223,7 @@ def _known_region(name: str) -> None:
         )
 
 
-def _tileset(name: str):
+def _tileset(name: str) -> tuple[Any, Any]:
     from gis.regions import load_region
     from gis.tiles import region_tiles
 

@@ -22,6 +22,8 @@ from sqlalchemy import and_, delete, func, select, update
 from app.store.tables import batch_rows, jobs
 
 if TYPE_CHECKING:
+    from sqlalchemy import ColumnElement
+
     from app.store import Store
 
 __all__ = [
@@ -73,7 +75,7 @@ def create_batch(
         )
 
 
-def _live(batch_id: str):
+def _live(batch_id: str) -> ColumnElement[bool]:
     return and_(jobs.c.id == batch_id, jobs.c.kind == KIND, jobs.c.status.in_(_UNFINISHED))
 
 
