@@ -32,6 +32,34 @@ SLOW_MODULES = {
 }
 
 
+#: Modules (or ``module::Class`` scopes) that take longest, longest first: the parallel run
+#: starts them first, so that no worker is left alone with one of them at the end (longest
+#: processing time first). pytest-xdist's own ``loadscope`` reorder sorts scopes by their
+#: number of tests, which put the two-test schemathesis module, the longest of all, last;
+#: scripts/test turns that off (``--no-loadscope-reorder``). The order is the last session's
+#: ``--durations`` of main (issue #22: schemathesis 195 s, reproduce 86 s, lease takeover
+#: 71 s, ...); README, "Tests".
+LONGEST_FIRST = (
+    "tests/app/test_api_schema.py::TestPlans",  # schemathesis, plans and jobs (stateful)
+    "tests/app/test_api_schema.py::TestTheRest",  # schemathesis, every other operation
+    "tests/app/test_reproduce.py",  # reproduce --quick
+    "tests/app/test_api_faults.py",  # servers killed, lease takeover
+    "tests/app/test_scale_out.py",  # PostgreSQL, Dask, two replicas
+    "tests/app/test_web_browser.py",  # headless Chromium
+    "tests/app/test_api_browser.py",
+    "tests/app/test_api_server.py",
+    "tests/app/test_user_region_live.py",
+)
+
+
+def _scope_rank(item: pytest.Item) -> int:
+    nodeid = item.nodeid
+    for rank, scope in enumerate(LONGEST_FIRST):
+        if nodeid.startswith(scope + "::") or nodeid.startswith(scope + "["):
+            return rank
+    return len(LONGEST_FIRST)
+
+
 _DATA_HOME: list[str] = []  # this process's temporary user data folder
 
 
@@ -70,6 +98,8 @@ def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item
     for item in items:
         if item.path.name in SLOW_MODULES:
             item.add_marker(pytest.mark.slow)
+    # the longest scopes first (a stable sort: the rest keep their order)
+    items[:] = sorted(items, key=_scope_rank)
 
 
 @pytest.fixture(scope="session")
