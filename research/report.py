@@ -1,42 +1,172 @@
 """The report of ``phev-planner reproduce``: ``REPRODUCTION.md``, the studies beside the thesis.
 
-Tables and prose from the studies' analyses (:func:`research.studies.analyse_all`), the run's
-metadata and the figures of :mod:`research.figures`.
+The document is the jinja2 template ``research/templates/reproduction.md.j2``; each of its
+sections takes its numbers from one function here (``_intro``, ``_headline``, ...: the tables
+and the figures of a study), and the sentences that depend on the results from
+:mod:`research.report_prose`. Inputs: the studies' analyses
+(:func:`research.studies.analyse_all`), the run's metadata and the figures of
+:mod:`research.figures`.
+
+Sections beyond the thesis's studies are Markdown from a function of the report's inputs,
+listed in :data:`SECTIONS` (one line each, in the order they appear, before "How to rerun").
 """
 
 from __future__ import annotations
 
-from collections.abc import Iterator
+from collections.abc import Callable
+from dataclasses import dataclass
+from functools import cache
 from pathlib import Path
 from typing import Any
 
+from research.report_prose import (
+    bases_section,
+    battery_sentence,
+    cd_sentence,
+    gain_sentence,
+    horizon_sentence,
+    noise_sentence,
+    report_facts,
+    traces_sentence,
+)
+from research.report_tables import fig, md_table
 
-def _md_table(head: list[str], rows: list[list[Any]]) -> str:
-    def f(v: Any) -> str:
-        if v is None:
-            return "–"
-        if isinstance(v, float):
-            if v != v:
-                return "–"
-            return (
-                f"{v:.3g}"
-                if (v != 0 and abs(v) < 0.01)
-                else f"{v:.2f}"
-                if abs(v) < 100
-                else f"{v:.1f}"
-            )
-        return str(v)
-
-    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
-    lines += ["| " + " | ".join(f(v) for v in r) + " |" for r in rows]
-    return "\n".join(lines)
+TEMPLATES = Path(__file__).with_name("templates")
 
 
-def _fig(figs_rel: str, name: str, alt: str) -> str:
-    return f"![{alt}]({figs_rel}/{name}.png)  \n[SVG]({figs_rel}/{name}.svg)"
+@dataclass(frozen=True)
+class ReportInputs:
+    """What every section reads: the analyses on the thesis's basis (``an``) and on the wall
+    basis (``wall``), the run's metadata, the facts the prose quotes
+    (:func:`research.report_prose.report_facts`), the figures' folder relative to the report
+    and the per-run data files."""
+
+    an: dict[str, Any]
+    wall: dict[str, Any]
+    meta: dict[str, Any]
+    fx: dict[str, Any]
+    figs_rel: str
+    data_paths: dict[str, Path]
 
 
-def _table_5_1(hs: dict[str, Any], hs_wall: dict[str, Any] | None = None) -> str:
+# --------------------------------------------------------------------- sections after the studies
+
+
+def _bases(inp: ReportInputs) -> str | None:
+    return bases_section(inp.an, inp.wall, inp.fx)
+
+
+def _eco(inp: ReportInputs) -> str | None:
+    if not inp.an.get("eco"):
+        return None
+    from research.eco import eco_section
+
+    return eco_section(inp.an["eco"])
+
+
+#: The sections after "Beyond the thesis", in order: each returns its Markdown (ending in a
+#: blank line), or None to leave itself out. A new section is one line here.
+SECTIONS: list[Callable[[ReportInputs], str | None]] = [
+    _bases,
+    _eco,
+]
+
+
+# --------------------------------------------------------------------- the document
+
+
+def write_report(
+    an: dict[str, Any],
+    meta: dict[str, Any],
+    figures: list[Path],
+    figs_rel: str,
+    data_paths: dict[str, Path],
+    *,
+    facts: dict[str, Any] | None = None,
+) -> str:
+    """``REPRODUCTION.md``'s text; ``facts`` are :func:`report_facts` (computed when None)."""
+    from research.studies import THESIS
+
+    inp = ReportInputs(
+        an=an,
+        wall=an.get("wall") or {},
+        meta=meta,
+        fx=report_facts() if facts is None else facts,
+        figs_rel=figs_rel,
+        data_paths=data_paths,
+    )
+    rf = meta["route_facts"]
+    return _template().render(
+        meta=meta,
+        fx=inp.fx,
+        thesis=THESIS,
+        r315=_route_315(rf),
+        rh=_route_hilly(rf),
+        intro=_intro(inp),
+        headline=_headline(inp),
+        battery=_battery_size(inp),
+        gain=_gain_sweep(inp),
+        horizon=_horizon_sweep(inp),
+        cd=_charge_depletion(inp),
+        beyond=_beyond(inp),
+        sections=[s for s in (section(inp) for section in SECTIONS) if s is not None],
+    )
+
+
+@cache
+def _template() -> Any:
+    import jinja2
+
+    env = jinja2.Environment(
+        loader=jinja2.FileSystemLoader(TEMPLATES),
+        autoescape=False,  # Markdown, not HTML
+        undefined=jinja2.StrictUndefined,
+        trim_blocks=True,
+        lstrip_blocks=True,
+        keep_trailing_newline=True,
+    )
+    env.filters["fmt"] = format
+    env.filters["para"] = _para
+    return env.get_template("reproduction.md.j2")
+
+
+def _para(text: str) -> str:
+    """One paragraph: the template's lines joined with spaces, ending in a newline."""
+    return " ".join(line.strip() for line in text.strip().splitlines()) + "\n"
+
+
+def _route_315(rf: dict[str, Any]) -> dict[str, Any]:
+    from research.studies import ROUTE_315
+
+    return rf[ROUTE_315]
+
+
+def _route_hilly(rf: dict[str, Any]) -> dict[str, Any]:
+    from research.studies import ROUTE_HILLY
+
+    return rf[ROUTE_HILLY]
+
+
+# --------------------------------------------------------------------- the thesis's studies
+
+
+def _intro(inp: ReportInputs) -> dict[str, Any]:
+    meta, fx = inp.meta, inp.fx
+    csv = inp.data_paths["csv"]
+    r315, rh = _route_315(meta["route_facts"]), _route_hilly(meta["route_facts"])
+    return {
+        "mode": "quick (coarse grids, CI)" if meta["quick"] else "full",
+        "failures": (
+            " Failures: " + "; ".join(map(str, meta["failures"])) if meta["failures"] else ""
+        ),
+        "csv_rel": f"{csv.parent.name}/{csv.name}",
+        "thesis_one_way_mi": fx["trip_mi"] / (2 * fx["rt"]),
+        "our_rt_mi": fx["rt"] * 2 * r315["one_way_mi"],
+        "max_grade_pct": 100 * rh["max_grade"],
+    }
+
+
+def table_5_1(hs: dict[str, Any], hs_wall: dict[str, Any] | None = None) -> str:
     """Table 5.1 of the thesis beside ours for each trip length of the horizon sweep, and the
     same runs on the wall basis (``hs_wall``) beside them."""
     from research.studies import THESIS
@@ -64,86 +194,22 @@ def _table_5_1(hs: dict[str, Any], hs_wall: dict[str, Any] | None = None) -> str
             r = next((x for x in h["table"] if int(x["horizon_s"]) == t), None)
             row += [r["co2_g_per_mi"] if r else None]
         rows.append(row)
-    return _md_table(head, rows)
+    return md_table(head, rows)
 
 
-def write_report(
-    an: dict[str, Any],
-    meta: dict[str, Any],
-    figures: list[Path],
-    figs_rel: str,
-    data_paths: dict[str, Path],
-) -> str:
-    from research.studies import CD_CASES, ROUTE_315, ROUTE_HILLY, THESIS
-
-    fx = report_facts()
-    wall = an.get("wall") or {}
-    rf = meta["route_facts"]
-    r315, rh = rf[ROUTE_315], rf[ROUTE_HILLY]
-    L: list[str] = []
-    a = L.append
-    mode = "quick (coarse grids, CI)" if meta["quick"] else "full"
-    a("# Reproduction of the thesis's chapter 4 studies\n")
-    a(
-        f"Generated by `phev-planner reproduce{' --quick' if meta['quick'] else ''}` ({mode} run): "
-        f"**{meta['n_runs']} simulations in {meta['total_elapsed_s']:.0f} s** wall time "
-        f"({meta['batch_elapsed_s']:.0f} s of it in {meta['n_batches']} Dask tasks on {meta['where']}; "
-        f"Python {meta['python']}, {meta['machine']}). "
-        f"{meta['n_failed']} runs failed."
-        + (" Failures: " + "; ".join(map(str, meta["failures"])) if meta["failures"] else "")
-    )
-    a("")
-    a(
-        "Every number below comes from the per-run table "
-        f"[`{data_paths['csv'].parent.name}/{data_paths['csv'].name}`]({data_paths['csv'].parent.name}/{data_paths['csv'].name}) "
-        "(one row per simulation, also as Parquet), built by the same batch code as `phev-planner sweep`. "
-        f"Vehicle: the bundled Challenge X PHEV (`challenge_x_phev.toml`); SOC window {fx['soc_max']:g} → "
-        f"{fx['soc_min']:g}; CO2 = B20 fuel ({fx['fuel_co2_kg_per_gal']:g} kg/gal) + the battery energy spent, "
-        f"at {fx['grid_g_per_kwh']:g} g/kWh (thesis 3.3, no charger term: the thesis's basis), per mile driven. "
-        f"Every run is repeated on the **wall basis** (battery energy / charger efficiency {fx['charger_eff']:g}, "
-        "FASTSim's `chg_eff`), shown beside the thesis's basis wherever the two disagree; see *The two CO2 "
-        "bases* below for where and why.\n"
-    )
-    a(
-        "**Routes.** "
-        + (
-            f"The 315 North case runs on the bundled Columbus extract ({r315['one_way_mi']:.2f} mi one way "
-            f"through the preset's two waypoints, predicted velocity from the road profile, typical driver). "
-            f"**Columbus has no DEM bundled**, so the 315 North runs have zero grade: the thesis's with-grade 315 "
-            f"North case (NED elevation via the CITR server) cannot be repeated here. "
-            if not r315["has_dem"]
-            else f"The 315 North case runs on the bundled Columbus extract ({r315['one_way_mi']:.2f} mi one way). "
-        )
-        + f"The thesis's {fx['rt']} round trips were {fx['trip_mi']:g} mi ({fx['trip_mi'] / (2 * fx['rt']):.2f} mi "
-        f"each way, to the driver's residence); ours end at North Broadway, so {fx['rt']} round trips are only "
-        f"{fx['rt'] * 2 * r315['one_way_mi']:.1f} mi. We therefore report two trip lengths: **{fx['rt']} round "
-        f"trips** (the thesis's recipe) and **distance-matched** (round trips repeated to ≈{fx['trip_mi']:.1f} mi). "
-        f"For the with-grade comparison we use the hilly bundled region **Portland (USGS NED DEM)**: "
-        f"downtown (SW Broadway) up the West Hills to Council Crest, {rh['one_way_mi']:.2f} mi one way, "
-        f"{rh['climb_m']:.0f} m of climb, grade up to {100 * rh['max_grade']:.0f} %, driven there and back "
-        f"(zero net elevation) and repeated to ≈{fx['trip_mi']:.1f} mi, with and without its grade.\n"
-    )
-
-    # ------------------------------------------------------------------ headline
-    hs = an["horizon_sweep"]
-    a("## Headline\n")
-    hs_wall = wall.get("horizon_sweep") or {}
-    a(
-        f"**Table 5.1 (315 North, A-ECMS kp = {THESIS['kp_chosen']:g} with a perfect T-second preview):** "
-        "ours on the thesis's basis, and on the wall basis beside it.\n"
-    )
-    a(_table_5_1(hs, hs_wall) + "\n")
-    bs = an["battery_size"]["table"]
-    bs_wall = {
+def _wall_packs(inp: ReportInputs) -> dict[float, dict[str, Any]]:
+    """The wall basis's CO2-objective battery-size rows by pack."""
+    return {
         r["pack_kwh"]: r
-        for r in (wall.get("battery_size") or {}).get("table", [])
+        for r in (inp.wall.get("battery_size") or {}).get("table", [])
         if r["objective_grid_co2_g_per_kwh"] > 0
     }
-    a(
-        f"**Optimal SOC linearity by pack (DP, {fx['battery_cycle']}):** |r| = magnitude of the correlation "
-        "of SOC with distance (1 = a straight line); the last column is the CO2 objective's final SOC on the "
-        "wall basis.\n"
-    )
+
+
+def _linearity_table(inp: ReportInputs) -> str:
+    """|r| and final SOC by pack and objective, and the wall basis's CO2-objective final SOC."""
+    bs = inp.an["battery_size"]["table"]
+    bs_wall = _wall_packs(inp)
     packs = sorted({r["pack_kwh"] for r in bs})
     objs = sorted({r["objective_grid_co2_g_per_kwh"] for r in bs}, reverse=True)
     rows = []
@@ -162,14 +228,14 @@ def write_report(
         lab = "CO2 objective" if g > 0 else "fuel objective"
         head += [f"|r|, {lab}", f"final SOC, {lab}"]
     head += ["final SOC, CO2 objective, wall basis"]
-    a(_md_table(head, rows) + "\n")
-    gs = an["gain_sweep"]
-    a(
-        "**Best gain (A-ECMS, kp of eq. 4.7):** the smallest kp from which the SOC MSE keeps "
-        f"{100 * fx['knee_share']:.0f} % of its reduction over the sweep (*knee*), and from which it stays "
-        f"within {fx['flat_factor']:g}x its minimum (*flat*):\n"
-    )
-    rows = [
+    return md_table(head, rows)
+
+
+def _headline(inp: ReportInputs) -> dict[str, Any]:
+    from research.studies import THESIS
+
+    gs = inp.an["gain_sweep"]
+    gains = [
         [
             c.upper(),
             f"> {THESIS['kp_threshold'][c]:g}",
@@ -180,19 +246,18 @@ def write_report(
         for c in gs
         if gs[c].get("kp")
     ]
-    a(_md_table(["cycle", "thesis", "ours: knee", "ours: flat", "ours: least CO2"], rows) + "\n")
+    return {
+        "table_5_1": table_5_1(inp.an["horizon_sweep"], inp.wall.get("horizon_sweep") or {}),
+        "linearity": _linearity_table(inp),
+        "knee_pct": 100 * inp.fx["knee_share"],
+        "gains": md_table(
+            ["cycle", "thesis", "ours: knee", "ours: flat", "ours: least CO2"], gains
+        ),
+    }
 
-    # ------------------------------------------------------------------ 4.2.1
-    a("## 4.2.1 Battery size (figs. 4.3, 4.5)\n")
-    a(
-        f"DP (global optimum on a SOC grid, {fx['dp_soc_points'][meta['quick']]} points, "
-        f"{fx['dp_control_step_w'] / 1000:g} kW control step) on {fx['battery_cycle']} "
-        f"({_first(bs, 'distance_mi'):.1f} mi). Packs scaled by `simcore.variants.with_battery_energy` "
-        "(parallel strings of the same A123 cells; resistance ∝ 1/capacity; power and current limits ∝ capacity; "
-        "mass unchanged). Two objectives: **CO2** (the thesis's metric: fuel CO2 plus the grid CO2 of the battery "
-        "energy spent, so battery energy has a price) and **fuel** (no grid intensity in the DP: battery energy is "
-        f"free down to SOC {fx['soc_min']:g}, the thesis's 'lowest fuel consumption' formulation of section 4.2).\n"
-    )
+
+def _battery_size(inp: ReportInputs) -> dict[str, Any]:
+    fx, bs = inp.fx, inp.an["battery_size"]["table"]
     rows = [
         [
             r["pack_kwh"],
@@ -206,45 +271,37 @@ def write_report(
         ]
         for r in bs
     ]
-    a(
-        _md_table(
-            [
-                "pack [kWh]",
-                "objective",
-                "|r|",
-                "r²",
-                "max dev from line",
-                "final SOC",
-                "fuel [g]",
-                f"CO2 at {fx['grid_g_per_kwh']:g} g/kWh [g/mi]",
-            ],
-            rows,
-        )
-        + "\n"
-    )
+    head = [
+        "pack [kWh]",
+        "objective",
+        "|r|",
+        "r²",
+        "max dev from line",
+        "final SOC",
+        "fuel [g]",
+        f"CO2 at {fx['grid_g_per_kwh']:g} g/kWh [g/mi]",
+    ]
     fuel_rows = [r for r in bs if r["objective_grid_co2_g_per_kwh"] == 0]
     co2_rows = [r for r in bs if r["objective_grid_co2_g_per_kwh"] > 0]
-    a(_fig(figs_rel, "fig4_5_battery_size_soc", "optimal SOC by pack") + "\n")
-    a(_fig(figs_rel, "fig4_3_battery_size_linearity", "linearity by pack") + "\n")
-    a(
-        "**Against the thesis.** "
-        + _battery_sentence(fuel_rows, co2_rows, list(bs_wall.values()))
-        + "\n"
-    )
+    return {
+        "soc_points": fx["dp_soc_points"][inp.meta["quick"]],
+        "control_step_kw": fx["dp_control_step_w"] / 1000,
+        "distance_mi": float(bs[0]["distance_mi"]) if bs else float("nan"),
+        "table": md_table(head, rows),
+        "fig_soc": fig(inp.figs_rel, "fig4_5_battery_size_soc", "optimal SOC by pack"),
+        "fig_linearity": fig(inp.figs_rel, "fig4_3_battery_size_linearity", "linearity by pack"),
+        "against": battery_sentence(fuel_rows, co2_rows, list(_wall_packs(inp).values()), fx),
+    }
 
-    # ------------------------------------------------------------------ 4.3.2
-    a("## 4.3.2 Gain sweep (figs. 4.12–4.17)\n")
-    a(
-        "A-ECMS (eq. 4.7, updated every second while moving, s₀ = the CO2-parity factor, "
-        f"{fx['parity']['battery']:.2f} on the thesis's basis) on "
-        + " and ".join(
-            f"{c.upper()} x {n} ({gs[c]['distance_mi']:.1f} mi)"
-            for c, n in fx["gain_cycles"].items()
-            if c in gs
-        )
-        + f": trips long enough to need the engine, like the thesis's {fx['trip_mi']:g} mi studies (the thesis "
-        "does not state the repetitions of its gain sweep).\n"
+
+def _gain_sweep(inp: ReportInputs) -> dict[str, Any]:
+    gs = inp.an["gain_sweep"]
+    cycles = " and ".join(
+        f"{c.upper()} x {n} ({gs[c]['distance_mi']:.1f} mi)"
+        for c, n in inp.fx["gain_cycles"].items()
+        if c in gs
     )
+    tables = []
     for c, g in gs.items():
         if not g.get("kp"):
             continue
@@ -254,26 +311,43 @@ def write_report(
                 g["kp"], g["mse"], g["co2_g_per_mi"], g["soc_final"], strict=True
             )
         ]
-        a(f"**{c.upper()}** ({g['distance_mi']:.1f} mi)\n")
-        a(_md_table(["kp", "SOC MSE", "CO2 [g/mi]", "final SOC"], rows) + "\n")
-    a(_fig(figs_rel, "fig4_12_14_gain_sweep_soc", "SOC by gain") + "\n")
-    a(_fig(figs_rel, "fig4_13_15_gain_sweep_eqf", "equivalence factor by gain") + "\n")
-    a(_fig(figs_rel, "fig4_16_17_gain_sweep_mse", "MSE by gain") + "\n")
-    a("**Against the thesis.** " + _gain_sentence(gs, fx, wall.get("gain_sweep") or {}) + "\n")
+        tables.append(
+            (
+                c.upper(),
+                g["distance_mi"],
+                md_table(["kp", "SOC MSE", "CO2 [g/mi]", "final SOC"], rows),
+            )
+        )
+    figs = inp.figs_rel
+    return {
+        "cycles": cycles,
+        "tables": tables,
+        "fig_soc": fig(figs, "fig4_12_14_gain_sweep_soc", "SOC by gain"),
+        "fig_eqf": fig(figs, "fig4_13_15_gain_sweep_eqf", "equivalence factor by gain"),
+        "fig_mse": fig(figs, "fig4_16_17_gain_sweep_mse", "MSE by gain"),
+        "against": gain_sentence(gs, inp.fx, inp.wall.get("gain_sweep") or {}),
+    }
 
-    # ------------------------------------------------------------------ 4.3.3
-    a("## 4.3.3 Horizon sweep on 315 North (figs. 4.18–4.20, Table 5.1)\n")
-    a(
-        f"Preview A-ECMS, kp = {THESIS['kp_chosen']:g}, the preview = the next T seconds of the driven (predicted) "
-        "velocity itself, as in the thesis (no prediction error). Zero grade (no Columbus DEM). The last column "
-        "is the same run on the wall basis.\n"
-    )
+
+_HORIZON_HEAD = [
+    "T [s]",
+    "CO2 [g/mi]",
+    "Δ vs T=0 [%]",
+    "thesis [g/mi]",
+    "thesis Δ [%]",
+    "fuel [g]",
+    "grid [kWh]",
+    "final SOC",
+    "SOC MSE",
+    "wall basis [g/mi]",
+]
+
+
+def _horizon_sweep(inp: ReportInputs) -> dict[str, Any]:
+    hs, hs_wall = inp.an["horizon_sweep"], inp.wall.get("horizon_sweep") or {}
+    trips = []
     for key, h in hs.items():
         hw = {int(x["horizon_s"]): x for x in (hs_wall.get(key) or {}).get("table", [])}
-        a(
-            f"**{h['label']}** ({h['distance_mi']:.1f} mi; least MSE at T = {h['horizon_least_mse_s']:g} s, thesis: "
-            f"{THESIS['horizon_least_mse_s']:g} s)\n"
-        )
         rows = [
             [
                 r["horizon_s"],
@@ -289,49 +363,48 @@ def write_report(
             ]
             for r in h["table"]
         ]
-        a(
-            _md_table(
-                [
-                    "T [s]",
-                    "CO2 [g/mi]",
-                    "Δ vs T=0 [%]",
-                    "thesis [g/mi]",
-                    "thesis Δ [%]",
-                    "fuel [g]",
-                    "grid [kWh]",
-                    "final SOC",
-                    "SOC MSE",
-                    "wall basis [g/mi]",
-                ],
-                rows,
-            )
-            + "\n"
+        trips.append(
+            {
+                "label": h["label"],
+                "distance_mi": h["distance_mi"],
+                "least_mse_s": h["horizon_least_mse_s"],
+                "table": md_table(_HORIZON_HEAD, rows),
+            }
         )
-    a(_fig(figs_rel, "fig4_18_horizon_soc", "SOC error by horizon") + "\n")
-    a(_fig(figs_rel, "fig4_19_horizon_mse", "MSE by horizon") + "\n")
-    a(_fig(figs_rel, "fig4_20_horizon_co2", "CO2 by horizon") + "\n")
-    a("**Against the thesis.** " + _horizon_sentence(hs, an["cd_comparison"], fx) + "\n")
+    figs = inp.figs_rel
+    return {
+        "trips": trips,
+        "fig_soc": fig(figs, "fig4_18_horizon_soc", "SOC error by horizon"),
+        "fig_mse": fig(figs, "fig4_19_horizon_mse", "MSE by horizon"),
+        "fig_co2": fig(figs, "fig4_20_horizon_co2", "CO2 by horizon"),
+        "against": horizon_sentence(hs, inp.an["cd_comparison"], inp.fx),
+    }
 
-    # ------------------------------------------------------------------ 4.4
-    cd = an["cd_comparison"]
-    a("## 4.4 Charge-depletion strategies, with and without grade (figs. 4.21–4.23)\n")
-    a(
-        f"EV/CS (all-electric, then charge-sustaining), A-ECMS (kp = {fx['cd_kp']:g}), preview A-ECMS with T = "
-        + " and ".join(f"{t:g}" for t in fx["cd_horizons_s"])
-        + " s, and DP (CO2 objective; the full run's refines its grid until it converges). Each saving "
-        "against EV/CS is decomposed: the *power-split* part is the saving the same two strategies "
-        "make with free engine starts (no start fuel), in percent of EV/CS's CO2 with "
-        "starts, and the *engine-start* part the rest; the *free starts* column is the saving when both "
-        "run with free starts. The last two columns are the same runs on the wall basis. Cases: "
-        + "; ".join(
-            f"`{k}` = {v['cycle'].replace('route:', '')}, grade {'on' if v['use_grade'] else 'off'}"
-            for k, v in CD_CASES.items()
-        )
-        + ".\n"
-    )
-    cd_wall = wall.get("cd_comparison") or {}
+
+_CD_HEAD = [
+    "strategy",
+    "CO2 [g/mi]",
+    "saving vs EV/CS [%]",
+    "of it, power split [pp]",
+    "of it, engine starts [pp]",
+    "saving, free starts [%]",
+    "thesis saving (no grade) [%]",
+    "starts",
+    "starts (free)",
+    "fuel [g]",
+    "grid [kWh]",
+    "final SOC",
+    "wall basis CO2 [g/mi]",
+    "wall basis final SOC",
+]
+
+
+def _charge_depletion(inp: ReportInputs) -> dict[str, Any]:
+    from research.studies import CD_CASES
+
+    cd, cd_wall = inp.an["cd_comparison"], inp.wall.get("cd_comparison") or {}
+    tables = []
     for case, c in cd.items():
-        a(f"**{case}** ({c['distance_mi']:.1f} mi)\n")
         cw = {r["strategy"]: r for r in (cd_wall.get(case) or {}).get("table", [])}
         rows = [
             [
@@ -352,40 +425,24 @@ def write_report(
             ]
             for r in c["table"]
         ]
-        a(
-            _md_table(
-                [
-                    "strategy",
-                    "CO2 [g/mi]",
-                    "saving vs EV/CS [%]",
-                    "of it, power split [pp]",
-                    "of it, engine starts [pp]",
-                    "saving, free starts [%]",
-                    "thesis saving (no grade) [%]",
-                    "starts",
-                    "starts (free)",
-                    "fuel [g]",
-                    "grid [kWh]",
-                    "final SOC",
-                    "wall basis CO2 [g/mi]",
-                    "wall basis final SOC",
-                ],
-                rows,
-            )
-            + "\n"
-        )
-    a(_fig(figs_rel, "fig4_21_cd_soc", "charge-depletion profiles") + "\n")
-    a(_fig(figs_rel, "fig4_22_23_cd_co2", "CO2 by strategy") + "\n")
-    a("**Against the thesis.** " + _cd_sentence(cd, fx, rh) + "\n")
+        tables.append((case, c["distance_mi"], md_table(_CD_HEAD, rows)))
+    rh = _route_hilly(inp.meta["route_facts"])
+    return {
+        "horizons": " and ".join(f"{t:g}" for t in inp.fx["cd_horizons_s"]),
+        "cases": "; ".join(
+            f"`{k}` = {v['cycle'].replace('route:', '')}, grade {'on' if v['use_grade'] else 'off'}"
+            for k, v in CD_CASES.items()
+        ),
+        "tables": tables,
+        "fig_soc": fig(inp.figs_rel, "fig4_21_cd_soc", "charge-depletion profiles"),
+        "fig_co2": fig(inp.figs_rel, "fig4_22_23_cd_co2", "CO2 by strategy"),
+        "against": cd_sentence(cd, inp.fx, rh),
+    }
 
-    # ------------------------------------------------------------------ beyond
-    a("## Beyond the thesis (its section 5.2 future work)\n")
-    nz = an["noise"]
-    a(
-        "**Prediction error.** Preview A-ECMS on 315 North (distance-matched) when the preview is wrong: the "
-        "predicted speed is the true speed plus a seeded Ornstein–Uhlenbeck error (std σ, "
-        f"{fx['noise_corr_s']:g} s correlation time; `simcore.strategies.preview`), one realisation per seed.\n"
-    )
+
+def _beyond(inp: ReportInputs) -> dict[str, Any]:
+    nz, trs = inp.an["noise"], inp.an["traces"]
+    noise_tables = []
     for h, table in nz["by_horizon"].items():
         rows = [
             [
@@ -399,665 +456,22 @@ def write_report(
             ]
             for r in table
         ]
-        a(f"T = {h:g} s (A-ECMS without preview: {nz['aecms_g_per_mi']:.1f} g/mi)\n")
-        a(
-            _md_table(
-                ["σ [m/s]", "seeds", "CO2 mean [g/mi]", "std", "min", "max", "SOC MSE mean"], rows
-            )
-            + "\n"
-        )
-    a(_fig(figs_rel, "fig_beyond_prediction_error", "CO2 against prediction error") + "\n")
-    a(_noise_sentence(nz) + "\n")
-    trs = an["traces"]
-    a(
-        "**Recorded real traces** (bundled CMAP/TSDC GPS trips, 1 Hz, each repeated the whole number of "
-        f"times nearest {fx['trace_target_mi']:g} mi; the TSDC trip carries its measured grade):\n"
-    )
+        head = ["σ [m/s]", "seeds", "CO2 mean [g/mi]", "std", "min", "max", "SOC MSE mean"]
+        noise_tables.append((h, md_table(head, rows)))
     labels = list(next(iter(trs.values()))["co2_g_per_mi"]) if trs else []
     rows = [
         [n.replace("trace:", ""), t["distance_mi"], *[t["co2_g_per_mi"].get(lab) for lab in labels]]
         for n, t in trs.items()
     ]
-    a(_md_table(["trace", "distance [mi]", *[f"{lab} [g/mi]" for lab in labels]], rows) + "\n")
-    a(_fig(figs_rel, "fig_beyond_recorded_traces", "strategies on recorded traces") + "\n")
-    a(_traces_sentence(trs) + "\n")
-    a(_bases_section(an, wall, fx))
-    if an.get("eco"):
-        from research.eco import eco_section
-
-        a(eco_section(an["eco"]))
-    a("## How to rerun\n")
-    a(
-        "```console\n$ phev-planner reproduce --out docs            # full run (this report)\n"
-        "$ phev-planner reproduce --out /tmp/r --quick   # a few minutes, CI\n"
-        "$ phev-planner sweep --strategy aecms_preview --kp 1,2,4 --horizon-s 0,30,60 \\\n"
-        "      --route 315_north --round-trip yes --repeat 4 --out /tmp/sweep\n```\n"
-    )
-    return "\n".join(L) + "\n"
-
-
-def _pct(a: float, b: float) -> float:
-    return 100.0 * (a / b - 1.0)
-
-
-def _first(table: list[dict], key: str) -> float:
-    return float(table[0][key]) if table else float("nan")
-
-
-def report_facts() -> dict[str, Any]:
-    """The numbers the prose quotes that are not study results: the vehicle file's (SOC
-    window, CO2 factors, charger), the studies' settings (:mod:`research.studies`), the
-    strategies' defaults, and the CO2 of a wheel kWh from the engine and from the battery on
-    each basis (from the engine map and an all-electric UDDS of the model itself)."""
-    import numpy as np
-
-    from research.studies import (
-        BATTERY_CYCLE,
-        CD_STRATEGIES,
-        DP_SOC_POINTS,
-        FLAT_FACTOR,
-        GAIN_CYCLES,
-        KNEE_SHARE,
-        THESIS,
-        TRACE_TARGET_MI,
-    )
-    from simcore.co2 import priced_fraction
-    from simcore.cycles import load_cycle
-    from simcore.problem import TripProblem
-    from simcore.strategies import get_strategy, strategy_spec
-    from simcore.vehicle import load_vehicle
-
-    v = load_vehicle()
-    grid = v.spec.grid.co2_kg_per_kwh * 1000.0
-    # best-point BSFC within the torque curve [g/kWh]
-    w, t = np.meshgrid(v.eng_speed_rad_s, v.eng_torque_nm, indexing="ij")
-    tmax = np.interp(v.eng_speed_rad_s, v.eng_max_speed_grid_rad_s, v.eng_max_torque_nm)[:, None]
-    pw = w * t
-    ok = (t <= tmax + 1e-9) & (pw > 0)
-    bsfc = float(np.min(v.eng_fuel_g_s[ok] / pw[ok]) * 3.6e6)
-    # battery (chemical) to wheel on the traction steps of an all-electric UDDS
-    res = get_strategy("ev_cs").solve(TripProblem.create(load_cycle("udds"), v))
-    st = res.steps
-    trac = (st["wheel_power_w"] > 0) & (st["fuel_rate_g_s"] == 0)
-    voc = np.interp(res.soc[:-1], v.ocv_soc, v.ocv_v)
-    chem = voc * st["battery_current_a"] - v.aux_w
-    eta_path = float(
-        np.sum(st["wheel_power_w"][trac] * st["dt_s"][trac]) / np.sum(chem[trac] * st["dt_s"][trac])
-    )
-    fuel_per_j = v.fuel_co2_g_per_g / v.fuel_lhv_j_per_g
-    cd = dict(CD_STRATEGIES)
-    dp_opts = strategy_spec("dp").options.model_fields
-    pv_opts = strategy_spec("aecms_preview").options.model_fields
+    figs = inp.figs_rel
     return {
-        "soc_max": v.soc_max,
-        "soc_min": v.soc_min,
-        "fuel_co2_kg_per_gal": v.spec.fuel.co2_kg_per_gal,
-        "fuel_co2_g_per_g": v.fuel_co2_g_per_g,
-        "grid_g_per_kwh": grid,
-        "charger_eff": v.charger_eff,
-        "transmission_eff": v.transmission_eff,
-        "rt": THESIS["route_315_round_trips"],
-        "trip_mi": THESIS["route_315_distance_mi"],
-        "battery_cycle": f"{BATTERY_CYCLE[0].upper()} x {BATTERY_CYCLE[1]}",
-        "gain_cycles": dict(GAIN_CYCLES),
-        "dp_soc_points": DP_SOC_POINTS,
-        "dp_control_step_w": float(dp_opts["control_step_w"].default),
-        "knee_share": KNEE_SHARE,
-        "flat_factor": FLAT_FACTOR,
-        "trace_target_mi": TRACE_TARGET_MI,
-        "noise_corr_s": float(pv_opts["preview_noise_corr_s"].default),
-        "cd_kp": cd["aecms"]["kp"],
-        "cd_horizons_s": [cd[k]["horizon_s"] for k in cd if cd[k]["strategy"] == "aecms_preview"],
-        "bsfc_g_per_kwh": bsfc,
-        "eta_battery_to_wheel": eta_path,
-        "battery_g_per_kwh": {
-            b: grid * priced_fraction(b, v.charger_eff) for b in ("battery", "wall")
-        },
-        "wheel_g_per_kwh_grid": {
-            b: grid * priced_fraction(b, v.charger_eff) / eta_path for b in ("battery", "wall")
-        },
-        "wheel_g_per_kwh_engine": bsfc * v.fuel_co2_g_per_g / v.transmission_eff,
-        "parity": {
-            b: grid / 3.6e6 * priced_fraction(b, v.charger_eff) / fuel_per_j
-            for b in ("battery", "wall")
-        },
+        "noise_tables": noise_tables,
+        "aecms_g_per_mi": nz.get("aecms_g_per_mi"),
+        "fig_noise": fig(figs, "fig_beyond_prediction_error", "CO2 against prediction error"),
+        "noise_sentence": noise_sentence(nz),
+        "traces_table": md_table(
+            ["trace", "distance [mi]", *[f"{lab} [g/mi]" for lab in labels]], rows
+        ),
+        "fig_traces": fig(figs, "fig_beyond_recorded_traces", "strategies on recorded traces"),
+        "traces_sentence": traces_sentence(trs),
     }
-
-
-def _battery_sentence(fuel_rows: list[dict], co2_rows: list[dict], wall_rows: list[dict]) -> str:
-    fx = report_facts()
-    s = []
-    if fuel_rows:
-        rs = sorted(fuel_rows, key=lambda r: r["pack_kwh"])
-        mono = all(b["abs_r"] >= a["abs_r"] - 1e-4 for a, b in zip(rs[:-1], rs[1:], strict=True))
-        s.append(
-            f"With the fuel objective (the thesis's DP) every optimal SOC profile is close to a straight line "
-            f"in distance (|r| {rs[0]['abs_r']:.4f} at {rs[0]['pack_kwh']:g} kWh, {rs[-1]['abs_r']:.4f} at "
-            f"{rs[-1]['pack_kwh']:g} kWh; largest deviation from the line "
-            f"{max(r['max_dev'] for r in rs):.3f} SOC) and "
-            + (
-                "it grows more linear with pack size, as Tulpule et al. (fig. 4.3) and the thesis's fig. 4.5 found."
-                if mono
-                else "it does not grow monotonically more linear with pack size, unlike fig. 4.3."
-            )
-            + f" The spread of |r| is much smaller than in fig. 4.3 ({fx['battery_cycle']} repeats one cycle, so "
-            "the optimal depletion rate is nearly the same in every repetition)"
-            + (
-                f"; the {rs[-1]['pack_kwh']:g} kWh pack does not reach the floor (SOC "
-                f"{rs[-1]['soc_final']:.2f}): the trip is driven almost all-electric."
-                if rs[-1]["soc_final"] > fx["soc_min"] + SOC_FLOOR_BAND
-                else "."
-            )
-        )
-    if co2_rows:
-        rs = sorted(co2_rows, key=lambda r: r["pack_kwh"])
-        floor = fx["soc_min"] + SOC_FLOOR_BAND
-        ends = ", ".join(f"{r['pack_kwh']:g} kWh → {r['soc_final']:.2f}" for r in rs)
-        g_b, g_w = fx["wheel_g_per_kwh_grid"]["battery"], fx["wheel_g_per_kwh_grid"]["wall"]
-        eng = fx["wheel_g_per_kwh_engine"]
-        keeps = [r for r in rs if r["soc_final"] > floor]
-        s.append(
-            "With the CO2 objective (fuel CO2 + grid CO2 of the battery energy spent) and a free end "
-            f'(`terminal = "free"`: where the optimum ends is the result) the final SOC is {ends}'
-            + (
-                ": every pack is emptied to the floor, as in the thesis. "
-                if not keeps
-                else "; the pack is kept above the floor for "
-                + ", ".join(f"{r['pack_kwh']:g}" for r in keeps)
-                + " kWh. "
-            )
-            + f"On the thesis's basis a kWh the cells spend costs {fx['battery_g_per_kwh']['battery']:.0f} g "
-            f"CO2; a kWh of shaft work from the diesel at its best point costs ≈ {fx['bsfc_g_per_kwh']:.0f} g/kWh "
-            f"(minimum BSFC of our map within its torque curve, B20) × {fx['fuel_co2_g_per_g']:.2f} g CO2/g ≈ "
-            f"{fx['bsfc_g_per_kwh'] * fx['fuel_co2_g_per_g']:.0f} g. At the wheel (battery to wheel "
-            f"{100 * fx['eta_battery_to_wheel']:.0f} % on an all-electric UDDS of the model, engine through the "
-            f"gearbox at {100 * fx['transmission_eff']:.0f} %) a wheel kWh costs ≈ {g_b:.0f} g from the battery "
-            f"against ≈ {eng:.0f} g from the engine at its best point, {abs(_pct(g_b, eng)):.0f} % "
-            f"{'dearer' if g_b > eng else 'cheaper'}; the engine runs at its best point only part of the time."
-        )
-        if wall_rows:
-            ws = sorted(wall_rows, key=lambda r: r["pack_kwh"])
-            wends = ", ".join(f"{r['pack_kwh']:g} kWh → {r['soc_final']:.2f}" for r in ws)
-            wkeeps = [r for r in ws if r["soc_final"] > floor]
-            s.append(
-                f"On the wall basis (charger {fx['charger_eff']:g}) a cell kWh costs "
-                f"{fx['battery_g_per_kwh']['wall']:.0f} g and a wheel kWh from the battery ≈ {g_w:.0f} g, "
-                f"{abs(_pct(g_w, eng)):.0f} % {'dearer' if g_w > eng else 'cheaper'} than the engine at its "
-                f"best; the free-end optimum ends at {wends}"
-                + (
-                    f": it keeps charge for {len(wkeeps)} of the {len(ws)} packs where the thesis's basis "
-                    f"keeps it for {len(keeps)}. That is the charger term flipping the thesis's result "
-                    "(issue #11, item one): 'deplete linearly to the floor' is CO2-optimal on the thesis's basis, "
-                    "not on the wall basis."
-                    if len(wkeeps) > len(keeps)
-                    else "."
-                )
-            )
-    return " ".join(s)
-
-
-def _gain_sentence(gs: dict, fx: dict, gs_wall: dict) -> str:
-    from research.studies import THESIS
-
-    parts = []
-    rise = []
-    for c, g in gs.items():
-        if not g.get("kp"):
-            continue
-        parts.append(
-            f"{c.upper()} knee kp ≈ {g['kp_knee']:g} / flat from kp ≈ {g['kp_threshold']:g} "
-            f"(thesis kp > {THESIS['kp_threshold'][c]:g})"
-        )
-        rise.append(g["co2_g_per_mi"][-1] - min(g["co2_g_per_mi"]))
-    order = ""
-    if all(gs[c].get("kp") for c in ("udds", "hwfet")):
-        u, h = gs["udds"], gs["hwfet"]
-        higher = (u["kp_threshold"], u["kp_knee"]) > (h["kp_threshold"], h["kp_knee"]) and (
-            u["kp_threshold"] >= h["kp_threshold"] and u["kp_knee"] >= h["kp_knee"]
-        )
-        equal = u["kp_threshold"] == h["kp_threshold"] and u["kp_knee"] == h["kp_knee"]
-        order = (
-            " As in the thesis, the urban cycle needs a higher gain than the highway one."
-            if higher
-            else " The urban cycle needs the same gain as the highway one (thesis: a higher one)."
-            if equal
-            else " Unlike the thesis, the urban cycle does not need a higher gain than the highway one."
-        )
-    wall = ""
-    if gs_wall:
-        wparts = [
-            f"{c.upper()} knee kp ≈ {g['kp_knee']:g}, flat from {g['kp_threshold']:g}, CO2 "
-            f"{min(g['co2_g_per_mi']):.1f}–{max(g['co2_g_per_mi']):.1f} g/mi"
-            for c, g in gs_wall.items()
-            if g.get("kp")
-        ]
-        wall = " On the wall basis: " + "; ".join(wparts) + "."
-    return (
-        "As in the thesis, a higher gain tracks the reference more closely on both cycles: "
-        + "; ".join(parts)
-        + "."
-        + order
-        + " The exact numbers depend on how the gain is scaled (ours acts on SOC as a fraction, "
-        f"s in units of the CO2-parity factor, {fx['parity']['battery']:.2f} on the thesis's basis) and on s₀, "
-        "which the thesis does not give, so only the ordering is comparable. The thesis chose kp by tracking "
-        "error alone; CO2 is a different matter: on both cycles the least CO2 of the sweep comes at the gain "
-        "listed above and CO2 at the highest gain is "
-        + " and ".join(f"{x:.1f}" for x in rise)
-        + " g/mi above it, so tracking the linear reference tightly is not what minimises CO2 in "
-        "our model; past the knee more gain mainly adds equivalence-factor chatter (figs. 4.13/4.15)."
-        + wall
-    )
-
-
-def _co2_split(r: dict, dist_mi: float, fx: dict) -> tuple[float, float]:
-    """(grid, fuel) CO2 per mile of a row: the fuel part from its fuel mass."""
-    fuel = r["fuel_g"] * fx["fuel_co2_g_per_g"] / dist_mi
-    return r["co2_g_per_mi"] - fuel, fuel
-
-
-def _horizon_sentence(hs: dict, cd: dict, fx: dict) -> str:
-    from research.studies import THESIS
-
-    t_last = max(THESIS["table_5_1_improvement_pct"])
-    thesis_gain = THESIS["table_5_1_improvement_pct"][t_last]
-    out = []
-    gains: dict[str, float] = {}
-    for key, h in hs.items():
-        by_t = {int(r["horizon_s"]): r for r in h["table"]}
-        if 0 in by_t and t_last in by_t:
-            g, f = _co2_split(by_t[0], h["distance_mi"], fx)
-            gains[key] = by_t[t_last]["improvement_pct"]
-            out.append(
-                f"{h['label']} ({h['distance_mi']:.1f} mi): T=0 gives {by_t[0]['co2_g_per_mi']:.1f} g/mi "
-                f"(thesis {THESIS['table_5_1_g_per_mi'][0]:g}; {g:.0f} grid + {f:.0f} fuel) and T={t_last} "
-                f"{gains[key]:+.1f} % (thesis {thesis_gain:+.1f} %)"
-            )
-    txt = "; ".join(out) + ". "
-    c315 = {r["strategy"]: r for r in cd.get("315_north_no_grade", {}).get("table", [])}
-    dp_gap = (
-        100.0 * (1 - c315["dp"]["co2_g_per_mi"] / c315["aecms"]["co2_g_per_mi"])
-        if "dp" in c315 and "aecms" in c315
-        else float("nan")
-    )
-    rt4: dict = hs.get("rt4") or {}
-    dist: dict = hs.get("dist") or {}
-    r0_dist = next((r for r in dist.get("table", []) if int(r["horizon_s"]) == 0), None)
-    r0_rt4 = next((r for r in rt4.get("table", []) if int(r["horizon_s"]) == 0), None)
-    share = (
-        _co2_split(r0_dist, dist["distance_mi"], fx)[0] / r0_dist["co2_g_per_mi"]
-        if r0_dist
-        else float("nan")
-    )
-    ratio = gains.get("dist", float("nan")) / thesis_gain if thesis_gain else float("nan")
-    txt += (
-        "The trend is the thesis's — a longer preview lowers CO2, with diminishing returns — but the gain at "
-        f"T={t_last} is {100 * ratio:.0f} % of the thesis's on the distance-matched trip "
-        f"({gains.get('dist', float('nan')):+.1f} % against {thesis_gain:+.1f} %) and "
-        f"{gains.get('rt4', float('nan')):+.1f} % on the {fx['rt']}-round-trip one. "
-        "Why: (1) **the room for improvement**: on the same trip the DP optimum is "
-        f"{dp_gap:.1f} % below A-ECMS at T=0 (section 4.4 table)"
-        + (
-            f", so no preview can give the thesis's {-thesis_gain:g} %; the thesis's gap implies a T=0 "
-            "controller further from optimal in its model; "
-            if dp_gap < -thesis_gain
-            else "; "
-        )
-        + "(2) **the grid share does not move**: every strategy empties the same window, so the grid CO2 "
-        f"({100 * share:.0f} % of the total at T=0, distance-matched) is the same for all T and only the fuel part "
-        f"can improve; (3) **short trip, little fuel**: on the {fx['rt']} round trips of our shorter route "
-        f"({rt4.get('distance_mi', float('nan')):.1f} mi) the battery covers most of the trip and the "
-        f"engine burns only {(r0_rt4 or {}).get('fuel_g', float('nan')):.0f} g at T=0, so there is little for the "
-        f"preview to save — which is why the thesis lengthened its trip to {fx['trip_mi']:g} mi, and why the "
-        "distance-matched column is the comparable one. Our T=0 absolute value "
-        f"({(r0_dist or {}).get('co2_g_per_mi', float('nan')):.0f} g/mi vs {THESIS['table_5_1_g_per_mi'][0]:g}) "
-        "reflects a vehicle rebuilt from public maps (`challenge_x_phev.toml`) on a predicted, not recorded, "
-        "velocity profile. The least-MSE horizon is listed with each table (thesis: "
-        f"{THESIS['horizon_least_mse_s']:g} s)."
-    )
-    return txt
-
-
-def _soc_err_range(tr: dict) -> tuple[float, float]:
-    import numpy as np
-
-    e = np.asarray(tr["soc"]) - np.asarray(tr["soc_ref"])
-    return float(e.min()), float(e.max())
-
-
-def _start_part_sentence(cd: dict[str, Any]) -> str:
-    """How much of each saving against EV/CS is engine starts, from the decomposed table."""
-    bits = []
-    for case, c in cd.items():
-        for r in c["table"]:
-            if r["strategy"] == "ev_cs" or r.get("improvement_starts_pp") is None:
-                continue
-            bits.append(
-                f"{case} {r['strategy']} {r['improvement_vs_ev_cs_pct']:+.1f} % = "
-                f"{r['improvement_power_split_pp']:+.1f} power split {r['improvement_starts_pp']:+.1f} starts"
-            )
-    if not bits:
-        return ""
-    return "Decomposed (percentage points of EV/CS's CO2): " + "; ".join(bits) + ". "
-
-
-def _cd_sentence(cd: dict, fx: dict, rh: dict) -> str:
-    import numpy as np
-
-    from research.studies import THESIS
-
-    parts = []
-    dp_saving = []
-    best_saving = []
-    for case, c in cd.items():
-        t = {r["strategy"]: r for r in c["table"]}
-        if "ev_cs" not in t:
-            continue
-        bits = ", ".join(
-            f"{k} {v['improvement_vs_ev_cs_pct']:+.1f} %" for k, v in t.items() if k != "ev_cs"
-        )
-        parts.append(f"`{case}`: {bits}")
-        if case.endswith("no_grade"):
-            if "dp" in t:
-                dp_saving.append(t["dp"]["improvement_vs_ev_cs_pct"])
-            best_saving += [
-                v["improvement_vs_ev_cs_pct"] for k, v in t.items() if k not in ("ev_cs", "dp")
-            ]
-    thesis = THESIS["cd_no_grade_improvement_pct"]
-    txt = "Savings against EV/CS — " + "; ".join(parts) + ". "
-    t315 = {r["strategy"]: r for r in cd.get("315_north_no_grade", {}).get("table", [])}
-    order = sorted(
-        (k for k in t315 if k != "dp"), key=lambda k: -t315[k]["improvement_vs_ev_cs_pct"]
-    )
-    thesis_order = sorted(thesis, key=lambda k: -thesis[k])
-    same_order = [k for k in order if k in thesis] == thesis_order
-    txt += (
-        "Without grade the thesis reports "
-        + " / ".join(f"{thesis[k]:g}" for k in thesis)
-        + " % ("
-        + " / ".join(thesis)
-        + "). On 315 North ours rank "
-        + " > ".join(order)
-        + (" (the thesis's order)" if same_order else " (not the thesis's order)")
-        + f" and the causal strategies save at most {max(best_saving, default=float('nan')):.1f} %, for the "
-        "reasons under section 4.3.3: DP, the bound on what any strategy can save, is itself only "
-        f"{min(dp_saving, default=float('nan')):.1f}–{max(dp_saving, default=float('nan')):.1f} % below EV/CS "
-        "here. Our EV/CS sustains charge with a production-like engine logic (demand thresholds with "
-        "hysteresis, an SOC band, a minimum on-time; docs/VEHICLE.md, 'EV/CS engine logic'); the thesis "
-        "does not describe its CS controller. " + _start_part_sentence(cd)
-    )
-    g, n = cd.get("hilly_with_grade"), cd.get("hilly_no_grade")
-    if g and n:
-        tg = {r["strategy"]: r for r in g["table"]}
-        tn = {r["strategy"]: r for r in n["table"]}
-        if "aecms" in tg and "aecms" in tn and "ev_cs" in tg:
-            eg, en = _soc_err_range(tg["aecms"]["trace"]), _soc_err_range(tn["aecms"]["trace"])
-            qg = np.asarray(tg["aecms"]["trace"].get("equivalence_factor", [np.nan]))
-            qn = np.asarray(tn["aecms"]["trace"].get("equivalence_factor", [np.nan]))
-            worse = tg["aecms"]["improvement_vs_ev_cs_pct"] < 0
-            causal = [r["soc_final"] for k, r in tg.items() if k != "dp"]
-            p60 = tg.get("aecms_preview_60")
-            txt += (
-                "With grade the thesis found EV/CS 'not significantly worse' than A-ECMS without preview and "
-                f"could not explain it; on the hilly Portland route A-ECMS saves "
-                f"{tg['aecms']['improvement_vs_ev_cs_pct']:+.1f} % against EV/CS"
-                + (" — it is worse than EV/CS —" if worse else "")
-                + f" and the cause is visible in the runs: the reference of eq. 4.6 is linear in *distance*, but "
-                f"a {rh['climb_m']:.0f} m climb drains the SOC below it and the descent pushes it above (A-ECMS "
-                f"SOC error {eg[0]:+.2f} to {eg[1]:+.2f} with grade against {en[0]:+.2f} to {en[1]:+.2f} "
-                f"without), so the integrating feedback swings the equivalence factor between "
-                f"{np.nanmin(qg):.1f} and {np.nanmax(qg):.1f} (mean {np.nanmean(qg):.2f} with grade, "
-                f"{np.nanmean(qn):.2f} without): battery energy is alternately free and dear, the engine runs "
-                "when it should not; and each trip ends with a descent whose regeneration can no longer be "
-                f"spent, so the causal strategies end at SOC {min(causal):.2f}–{max(causal):.2f}, above "
-                f"{fx['soc_min']:g}."
-                + (
-                    f" The preview ({p60['strategy'].rsplit('_', 1)[-1]} s) saves "
-                    f"{p60['improvement_vs_ev_cs_pct']:+.1f} %"
-                    if p60
-                    else ""
-                )
-                + "; a reference that follows the elevation profile (potential energy) is the obvious next "
-                "step."
-            )
-    return txt
-
-
-def _noise_sentence(nz: dict) -> str:
-    parts = []
-    worst = 0.0
-    for h, table in nz["by_horizon"].items():
-        if len(table) > 1:
-            base = table[0]["co2_mean_g_per_mi"]
-            worst = max(worst, max(r["co2_max_g_per_mi"] - base for r in table))
-            parts.append(
-                f"T={h:g} s: {base:.1f} g/mi with a perfect preview, "
-                f"{table[-1]['co2_mean_g_per_mi']:.1f} ± {table[-1]['co2_std_g_per_mi']:.1f} g/mi at σ = "
-                f"{table[-1]['noise_std_mps']:g} m/s"
-            )
-    below = any(
-        r["co2_mean_g_per_mi"] < t[0]["co2_mean_g_per_mi"] - 0.05
-        for t in nz["by_horizon"].values()
-        for r in t[1:]
-    )
-    return (
-        "The preview A-ECMS is robust to prediction error, as the thesis's preliminary studies suggested: "
-        + "; ".join(parts)
-        + f". The worst run of any seed is {worst:.1f} g/mi above the perfect preview, "
-        "much less than the preview's own gain over A-ECMS; the feedback on the measured SOC corrects what a "
-        "wrong preview gets wrong."
-        + (
-            " Some noisy previews even come out slightly *below* the perfect one: the preview feeds the "
-            "equivalence-factor update, it does not optimise CO2, so a perfect preview is not CO2-optimal "
-            "either (compare DP in section 4.4)."
-            if below
-            else ""
-        )
-    )
-
-
-def _traces_sentence(trs: dict) -> str:
-    from research.studies import THESIS, TRACE_STRATEGIES
-
-    if not trs:
-        return ""
-    imp = {n: t["improvement_vs_ev_cs_pct"] for n, t in trs.items()}
-    a = [v.get("aecms", float("nan")) for v in imp.values()]
-    gap = [
-        t["co2_g_per_mi"]["aecms_preview_60"] / t["co2_g_per_mi"]["dp"] * 100 - 100
-        for t in trs.values()
-        if "aecms_preview_60" in t["co2_g_per_mi"] and "dp" in t["co2_g_per_mi"]
-    ]
-    p60 = [v.get("aecms_preview_60", float("nan")) for v in imp.values()]
-    dp = [v.get("dp", float("nan")) for v in imp.values()]
-    return (
-        f"On every recorded trace the ranking of the 315 North case holds: A-ECMS without preview is "
-        f"{min(a):+.1f} to {max(a):+.1f} % against EV/CS (negative = worse), the "
-        f"{dict(TRACE_STRATEGIES)['aecms_preview_60']['horizon_s']:g} s preview saves "
-        f"{min(p60):.1f}–{max(p60):.1f} % and comes within {min(gap):.1f}–{max(gap):.1f} % of DP, which "
-        f"saves {min(dp):.1f}–{max(dp):.1f} %: on real driving, too, the room between EV/CS and the optimum "
-        f"is {max(dp):.0f} % at most in our model, against the thesis's "
-        f"{min(THESIS['cd_no_grade_improvement_pct'].values()):g}–"
-        f"{max(THESIS['cd_no_grade_improvement_pct'].values()):g} % savings of its causal strategies."
-    )
-
-
-#: What "the two bases disagree" means in the report: CO2 [g/mi] and SOC [-] differences.
-CO2_TOL_G_PER_MI = 0.05
-SOC_TOL = 0.005
-SOC_FLOOR_BAND = 0.02  # "at the floor": within this of soc_min [-]
-
-
-def _pairs_sweeps(an: dict, wall: dict) -> Iterator[tuple]:
-    """(study, quantity, thesis's basis, wall basis, tolerance) of sections 4.3.3 and 4.4."""
-    for key, h in (an.get("horizon_sweep") or {}).items():
-        hw = {
-            x["horizon_s"]: x
-            for x in (wall.get("horizon_sweep") or {}).get(key, {}).get("table", [])
-        }
-        for r in h["table"]:
-            x = hw.get(r["horizon_s"])
-            if x:
-                yield (
-                    f"§4.3.3 {h['label']}",
-                    f"T={r['horizon_s']:g} s CO2 [g/mi]",
-                    r["co2_g_per_mi"],
-                    x["co2_g_per_mi"],
-                    CO2_TOL_G_PER_MI,
-                )
-    for case, c in (an.get("cd_comparison") or {}).items():
-        cw = {
-            r["strategy"]: r
-            for r in (wall.get("cd_comparison") or {}).get(case, {}).get("table", [])
-        }
-        for r in c["table"]:
-            x = cw.get(r["strategy"])
-            if x:
-                yield (
-                    f"§4.4 {case}",
-                    f"{r['strategy']} CO2 [g/mi]",
-                    r["co2_g_per_mi"],
-                    x["co2_g_per_mi"],
-                    CO2_TOL_G_PER_MI,
-                )
-                yield (
-                    f"§4.4 {case}",
-                    f"{r['strategy']} final SOC",
-                    r["soc_final"],
-                    x["soc_final"],
-                    SOC_TOL,
-                )
-
-
-def _pairs_other(an: dict, wall: dict) -> Iterator[tuple]:
-    """The same for sections 4.2.1, 4.3.2 and 5.2."""
-    bw = {
-        r["pack_kwh"]: r
-        for r in (wall.get("battery_size") or {}).get("table", [])
-        if r["objective_grid_co2_g_per_kwh"] > 0
-    }
-    for r in (an.get("battery_size") or {}).get("table", []):
-        x = bw.get(r["pack_kwh"]) if r["objective_grid_co2_g_per_kwh"] > 0 else None
-        if x:
-            yield (
-                "§4.2.1 CO2 objective",
-                f"{r['pack_kwh']:g} kWh final SOC",
-                r["soc_final"],
-                x["soc_final"],
-                SOC_TOL,
-            )
-    for c, g in (an.get("gain_sweep") or {}).items():
-        gw = (wall.get("gain_sweep") or {}).get(c)
-        if g.get("kp") and gw and gw.get("kp"):
-            yield (f"§4.3.2 {c.upper()}", "knee kp", g["kp_knee"], gw["kp_knee"], 0.0)
-            yield (
-                f"§4.3.2 {c.upper()}",
-                "least CO2 [g/mi]",
-                min(g["co2_g_per_mi"]),
-                min(gw["co2_g_per_mi"]),
-                CO2_TOL_G_PER_MI,
-            )
-    nb, nw = an.get("noise") or {}, wall.get("noise") or {}
-    yield (
-        "§5.2 prediction error",
-        "A-ECMS CO2 [g/mi]",
-        nb.get("aecms_g_per_mi"),
-        nw.get("aecms_g_per_mi"),
-        CO2_TOL_G_PER_MI,
-    )
-    for n, t in (an.get("traces") or {}).items():
-        tw = (wall.get("traces") or {}).get(n)
-        if tw:
-            for k, v in t["co2_g_per_mi"].items():
-                yield (
-                    f"§5.2 {n.replace('trace:', '')}",
-                    f"{k} CO2 [g/mi]",
-                    v,
-                    tw["co2_g_per_mi"].get(k),
-                    CO2_TOL_G_PER_MI,
-                )
-
-
-def _basis_differences(an: dict, wall: dict) -> list[list[Any]]:
-    """Rows (study, quantity, thesis's basis, wall basis, difference) where the two differ."""
-    rows: list[list[Any]] = []
-    for study, what, b, w, tol in (*_pairs_sweeps(an, wall), *_pairs_other(an, wall)):
-        if b is not None and w is not None and abs(w - b) > tol:
-            rows.append([study, what, b, w, w - b])
-    return rows
-
-
-def _bases_section(an: dict, wall: dict, fx: dict) -> str:
-    """Where the wall basis disagrees with the thesis's, run by run, and why."""
-    if not wall:
-        return ""
-    rows = _basis_differences(an, wall)
-    floor = fx["soc_min"] + SOC_FLOOR_BAND
-
-    def kept(t: dict) -> int:  # free-end CO2 optima that keep charge
-        return sum(
-            1
-            for r in (t.get("battery_size") or {}).get("table", [])
-            if r["objective_grid_co2_g_per_kwh"] > 0 and r["soc_final"] > floor
-        )
-
-    n_packs = sum(
-        1
-        for r in (an.get("battery_size") or {}).get("table", [])
-        if r["objective_grid_co2_g_per_kwh"] > 0
-    )
-    lines = ["## The two CO2 bases\n"]
-    bb, bw_ = fx["battery_g_per_kwh"]["battery"], fx["battery_g_per_kwh"]["wall"]
-    lines.append(
-        f"The thesis (section 3.3) prices the electricity the battery spends at {fx['grid_g_per_kwh']:g} g/kWh; "
-        f"the wall basis divides it by the charger efficiency {fx['charger_eff']:g}, so a cell kWh costs "
-        f"{bw_:.0f} g instead of {bb:.0f} g. Every run above was made on both; "
-        f"{len(rows)} numbers differ (CO2 by more than {CO2_TOL_G_PER_MI:g} g/mi, SOC by more than "
-        f"{SOC_TOL:g}); by study (the tables above show them run by run where it matters):\n"
-    )
-    if rows:
-        # one line per study: the CO2 differences as a range, the decisions that change listed
-        by_study: dict[str, dict[str, Any]] = {}
-        for study, what, b, w, d in rows:
-            e = by_study.setdefault(study, {"co2": [], "other": []})
-            if what.endswith("CO2 [g/mi]"):
-                e["co2"].append(d)
-            else:
-                e["other"].append(f"{what} {b:.3g} → {w:.3g}")
-        table = [
-            [
-                study,
-                len(e["co2"]) or None,
-                f"{min(e['co2']):+.1f} to {max(e['co2']):+.1f}" if e["co2"] else None,
-                "; ".join(e["other"]) or None,
-            ]
-            for study, e in by_study.items()
-        ]
-        lines.append(
-            _md_table(
-                [
-                    "study",
-                    "CO2 values that differ",
-                    "wall − thesis [g/mi]",
-                    "decisions that differ",
-                ],
-                table,
-            )
-            + "\n"
-        )
-
-    eng = fx["wheel_g_per_kwh_engine"]
-    gb, gw = fx["wheel_g_per_kwh_grid"]["battery"], fx["wheel_g_per_kwh_grid"]["wall"]
-    lines.append(
-        "**Why.** Two effects. (1) The same battery energy is priced higher: a run that spends the same "
-        "kWh has a larger grid CO2 on the wall basis, by the factor "
-        f"1/{fx['charger_eff']:g} = {1 / fx['charger_eff']:.3f}. (2) The strategies that weigh fuel against "
-        "battery energy decide differently: the ECMS family's CO2-parity factor is "
-        f"{fx['parity']['battery']:.2f} on the thesis's basis and {fx['parity']['wall']:.2f} on the wall basis, "
-        f"and a wheel kWh from the battery costs ≈ {gb:.0f} g against ≈ {gw:.0f} g, beside ≈ {eng:.0f} g from "
-        f"the engine at its best point ({_pct(gb, eng):+.0f} % and {_pct(gw, eng):+.0f} %; the engine "
-        "reaches its best point only part of the time). So the free-end CO2 optimum of section 4.2.1 keeps "
-        f"charge for {kept(an)} of {n_packs} packs on the thesis's basis and for {kept(wall)} on the wall "
-        "basis. EV/CS's all-electric phase decides nothing by price; its charge-sustaining phase, an ECMS at "
-        "the parity factor, changes by both effects.\n"
-    )
-    return "\n".join(lines) + "\n"

@@ -1,7 +1,9 @@
 """The prose of ``reproduce`` cannot go stale (issue 11 item 8).
 
 1. No number is written into the report's text by hand: every string literal of
-   :mod:`research.report` and :mod:`research.eco` is scanned for numbers, and each must be a
+   :mod:`research.report`, :mod:`research.report_prose`, :mod:`research.report_tables` and
+   :mod:`research.eco`, and the text of the report's template outside its tags, is scanned
+   for numbers, and each must be a
    reference (a section, figure, equation or table of the thesis; a figure file name; a
    citation; the example command), never a result or a setting.
 2. Changing an input changes the sentence: the same analysis with one number moved gives a
@@ -17,7 +19,15 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
-SOURCES = ("research/report.py", "research/eco.py")
+SOURCES = (
+    "research/report.py",
+    "research/report_prose.py",
+    "research/report_tables.py",
+    "research/eco.py",
+)
+TEMPLATES = tuple(
+    sorted(p.relative_to(ROOT).as_posix() for p in (ROOT / "research" / "templates").glob("*.j2"))
+)
 
 #: What a number in the prose may be without coming from data (each is a reference or a
 #: mathematical fact, not a result).
@@ -85,6 +95,30 @@ def test_no_hand_written_numbers_in_the_report_prose(source):
     assert found == [], f"numbers written by hand in {source} (line, number, text): {found}"
 
 
+def _template_text(path: Path) -> list[tuple[int, str]]:
+    """A template's lines with its tags ({{ }}, {% %}, {# #}) taken out."""
+    text = re.sub(
+        r"\{\{.*?\}\}|\{%.*?%\}|\{#.*?#\}", " ", path.read_text(encoding="utf-8"), flags=re.S
+    )
+    return list(enumerate(text.splitlines(), start=1))
+
+
+@pytest.mark.parametrize("template", TEMPLATES)
+def test_no_hand_written_numbers_in_the_report_template(template):
+    found = [
+        (line, num, text[:70])
+        for line, text in _template_text(ROOT / template)
+        for num in _bare_numbers(text)
+    ]
+    assert found == [], f"numbers written by hand in {template} (line, number, text): {found}"
+
+
+def test_the_template_scan_sees_the_text_not_the_tags(tmp_path):
+    t = tmp_path / "t.md.j2"
+    t.write_text('{{ x|fmt(".1f") }} g/mi, about 184 g/mi {# 12 #}{% if y > 3 %}7{% endif %}')
+    assert [n for _, s in _template_text(t) for n in _bare_numbers(s)] == ["184", "7"]
+
+
 def test_the_scan_finds_a_hand_written_number():
     """The check itself: a literal like the old '≈184 g/mi' is caught, a reference is not."""
     assert _bare_numbers("Our T=0 absolute value (≈184 g/mi vs 164)") == ["184", "164"]
@@ -129,11 +163,11 @@ def _horizon_inputs(t0_g_per_mi: float, rt4_fuel_g: float):
 
 
 def test_the_horizon_sentence_follows_its_inputs():
-    from research.report import _horizon_sentence
+    from research.report_prose import horizon_sentence
 
     fx = {"fuel_co2_g_per_g": 3.0, "rt": 4, "trip_mi": 40.63}
-    a = _horizon_sentence(*_horizon_inputs(183.7, 95.0), fx)
-    b = _horizon_sentence(*_horizon_inputs(171.2, 140.0), fx)
+    a = horizon_sentence(*_horizon_inputs(183.7, 95.0), fx)
+    b = horizon_sentence(*_horizon_inputs(171.2, 140.0), fx)
     assert a != b
     assert "184 g/mi" in a and "171 g/mi" in b  # the T=0 value of the distance-matched trip
     assert "95 g at T=0" in a and "140 g at T=0" in b  # the fuel of the short trip
