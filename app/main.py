@@ -84,7 +84,7 @@ def _extra_schemas(app: FastAPI) -> None:
     """Add the models of bodies that routes parse themselves (JSON or CSV) to the components."""
     from fastapi.openapi.utils import get_openapi
 
-    from app.routes.vehicle_body import VehicleDocument, VehicleVariant
+    from app.routes.vehicle_body import VehicleDocument, VehicleVariant, map_reference_enums
     from app.schemas import SimulationRequest
 
     regions_seen: list[tuple[str, ...]] = [()]
@@ -109,11 +109,20 @@ def _extra_schemas(app: FastAPI) -> None:
                 extra = model.model_json_schema(ref_template="#/components/schemas/{model}")
                 comps.update(extra.pop("$defs", {}))
                 comps[model.__name__] = extra
+            map_reference_enums(comps)
+            _cycle_enum(comps["SimulationRequest"])
             _region_enums(spec, list(regions))
             app.openapi_schema = spec
         return app.openapi_schema
 
     app.openapi = openapi  # type: ignore[method-assign]
+
+
+def _cycle_enum(request: dict) -> None:
+    """A simulation's ``cycle`` as an enum of the bundled cycles and traces (issue #27 item 7)."""
+    from simcore.cycles import list_cycles
+
+    _constrain(request["properties"]["cycle"], [c["name"] for c in list_cycles()])
 
 
 def _constrain(schema: dict, regions: list[str]) -> None:

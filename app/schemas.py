@@ -234,6 +234,7 @@ class PlanFields(StrategyOptions):
         min_length=1,
         max_length=8,
         description="power-split strategies (`GET /v1/strategies`), each at most once",
+        json_schema_extra={"uniqueItems": True},
     )
     round_trips: SInt | None = Field(
         None, ge=1, le=50, description="make the trip N round trips (velocity and grade reversed)"
@@ -448,10 +449,21 @@ class ProgressRequest(Strict):
             # the position: lat_deg and lon_deg, or distance_m (exactly one of them), as the
             # validator below requires -- stated so a generated client cannot send both
             "oneOf": [
-                {"required": ["lat_deg", "lon_deg"], "not": {"required": ["distance_m"]}},
+                {
+                    "required": ["lat_deg", "lon_deg"],
+                    "properties": {
+                        "lat_deg": {"not": {"type": "null"}},
+                        "lon_deg": {"not": {"type": "null"}},
+                        "distance_m": {"type": "null"},
+                    },
+                },
                 {
                     "required": ["distance_m"],
-                    "not": {"anyOf": [{"required": ["lat_deg"]}, {"required": ["lon_deg"]}]},
+                    "properties": {
+                        "distance_m": {"not": {"type": "null"}},
+                        "lat_deg": {"type": "null"},
+                        "lon_deg": {"type": "null"},
+                    },
                 },
             ],
             "examples": [
@@ -599,7 +611,18 @@ class SimulationRequest(StrategyOptions):
         json_schema_extra={
             "examples": [
                 {"cycle": "udds", "strategies": ["ev_cs", "aecms"]},
-            ]
+            ],
+            # exactly one of cycle, profile, profile_csv (the validator below), in the schema
+            "oneOf": [
+                {
+                    "required": [given],
+                    "properties": {
+                        n: {"not": {"type": "null"}} if n == given else {"type": "null"}
+                        for n in ("cycle", "profile", "profile_csv")
+                    },
+                }
+                for given in ("cycle", "profile", "profile_csv")
+            ],
         },
     )
 
@@ -621,6 +644,7 @@ class SimulationRequest(StrategyOptions):
         min_length=1,
         max_length=8,
         description="power-split strategies (`GET /v1/strategies`), each at most once",
+        json_schema_extra={"uniqueItems": True},
     )
     repeat: SInt = Field(1, ge=1, le=100, description="repeat the cycle N times")
     round_trip: SBool = Field(False, description="append the cycle reversed (grade sign flipped)")

@@ -6,12 +6,13 @@ from typing import Annotated
 
 import numpy as np
 from fastapi import APIRouter, Query
+from pydantic import Field
 from starlette.concurrency import run_in_threadpool
 
 from app.deps import ServicesDep
 from app.problems import ApiProblem
 from app.routes import ERRORS
-from app.routes.routes import parse_latlon
+from app.routes.routes import LATLON_PATTERN, parse_latlon
 from app.schemas import ElevationOut, ElevationPolyline
 from app.services.catalogue import ID_PATTERN
 
@@ -76,7 +77,13 @@ def _points(region_name: str, pts: list[tuple[float, float]]) -> dict:
 async def get_elevation(
     svc: ServicesDep,
     points: Annotated[
-        list[str],
+        # stated in the schema; checked below with messages that say what to change
+        list[
+            Annotated[
+                str,
+                Field(json_schema_extra={"pattern": LATLON_PATTERN, "maxLength": POINT_MAX_CHARS}),
+            ]
+        ],
         Query(
             description=f"LAT,LON [deg], repeatable, at most {GET_MAX_POINTS} (a URL "
             "must stay short; POST a polyline for more)",

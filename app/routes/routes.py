@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-import math
+import re
 from typing import Annotated
 
 from fastapi import APIRouter, Query
@@ -17,14 +17,18 @@ from app.vocabulary import RouteCost
 router = APIRouter(prefix="/v1", tags=["routes"], responses={k: ERRORS[k] for k in (422, 500)})
 
 
+#: ``LAT,LON`` in degrees within -90..90 and -180..180, as the OpenAPI schema states it
+#: (plain decimals, no spaces or exponents). :func:`parse_latlon` checks it itself, so that its
+#: 422 says what to change (pydantic's would quote the pattern).
+LATLON_PATTERN = (
+    r"^[-+]?(?:90(?:\.0+)?|[1-8]?[0-9](?:\.[0-9]+)?),"
+    r"[-+]?(?:180(?:\.0+)?|(?:1[0-7][0-9]|[1-9]?[0-9])(?:\.[0-9]+)?)$"
+)
+
+
 def parse_latlon(text: str, field: str) -> tuple[float, float]:
     """``"lat,lon"`` [deg] -> (lat, lon); a 422 naming ``field`` otherwise."""
-    try:
-        lat, lon = (float(x) for x in text.split(","))
-        ok = math.isfinite(lat) and math.isfinite(lon) and -90 <= lat <= 90 and -180 <= lon <= 180
-    except ValueError:
-        ok = False
-    if not ok:
+    if re.match(LATLON_PATTERN, text) is None:  # what the schema states ($: one final \n too)
         msg = f"expected LAT,LON in degrees (-90..90, -180..180), e.g. 39.9981,-83.04; got {text!r}"
         raise ApiProblem(
             422,
@@ -33,6 +37,7 @@ def parse_latlon(text: str, field: str) -> tuple[float, float]:
             f"{field}: {msg}",
             errors=[{"field": field, "in": "query", "message": msg, "type": "latlon"}],
         )
+    lat, lon = (float(x) for x in text.split(","))
     return lat, lon
 
 
@@ -64,12 +69,16 @@ async def get_route(
             description="origin LAT,LON [deg]",
             examples=["39.9981,-83.0400"],
             max_length=100,
+            json_schema_extra={"pattern": LATLON_PATTERN},  # checked by parse_latlon
         ),
     ],
     to: Annotated[
         str,
         Query(
-            description="destination LAT,LON [deg]", examples=["40.0309,-83.0291"], max_length=100
+            description="destination LAT,LON [deg]",
+            examples=["40.0309,-83.0291"],
+            max_length=100,
+            json_schema_extra={"pattern": LATLON_PATTERN},  # checked by parse_latlon
         ),
     ],
     region: Annotated[

@@ -164,3 +164,22 @@ def parse_vehicle_body(raw: bytes, ctype: str, lookup: Lookup) -> tuple[VehicleD
             "assigns (the id of this answer); use that id as `vehicle`"
         )
     return body, notes
+
+
+def map_reference_enums(components: dict[str, Any]) -> None:
+    """In the OpenAPI components of the vehicle document, a map given by reference (the string
+    branch of every ``*_csv`` field) as an enum of the bundled maps: over HTTP a reference is
+    a bundled map's name (with or without ``.csv``) or its path in the bundled vehicles folder,
+    never a file of the client's (issue #27 item 7: the schema says what the server accepts)."""
+    from simcore.vehicle_maps import bundled_maps
+
+    names = sorted(
+        {ref for name, path in bundled_maps().items() for ref in (name, f"{name}.csv", path)}
+    )
+    for comp in components.values():
+        for key, prop in (comp.get("properties") or {}).items():
+            if not key.endswith("_csv"):
+                continue
+            for branch in prop.get("anyOf", [prop]):
+                if branch.get("type") == "string":
+                    branch["enum"] = names
