@@ -156,6 +156,7 @@ class PlanFields(StrategyOptions):
         min_length=1,
         max_length=8,
         description="power-split strategies (`GET /v1/strategies`), each at most once",
+        json_schema_extra={"uniqueItems": True},
     )
     round_trips: SInt | None = Field(
         None, ge=1, le=50, description="make the trip N round trips (velocity and grade reversed)"

@@ -75,10 +75,21 @@ class ProgressRequest(Strict):
             # the position: lat_deg and lon_deg, or distance_m (exactly one of them), as the
             # validator below requires -- stated so a generated client cannot send both
             "oneOf": [
-                {"required": ["lat_deg", "lon_deg"], "not": {"required": ["distance_m"]}},
+                {
+                    "required": ["lat_deg", "lon_deg"],
+                    "properties": {
+                        "lat_deg": {"not": {"type": "null"}},
+                        "lon_deg": {"not": {"type": "null"}},
+                        "distance_m": {"type": "null"},
+                    },
+                },
                 {
                     "required": ["distance_m"],
-                    "not": {"anyOf": [{"required": ["lat_deg"]}, {"required": ["lon_deg"]}]},
+                    "properties": {
+                        "distance_m": {"not": {"type": "null"}},
+                        "lat_deg": {"type": "null"},
+                        "lon_deg": {"type": "null"},
+                    },
                 },
             ],
             "examples": [

@@ -114,7 +114,18 @@ class SimulationRequest(StrategyOptions):
         json_schema_extra={
             "examples": [
                 {"cycle": "udds", "strategies": ["ev_cs", "aecms"]},
-            ]
+            ],
+            # exactly one of cycle, profile, profile_csv (the validator below), in the schema
+            "oneOf": [
+                {
+                    "required": [given],
+                    "properties": {
+                        n: {"not": {"type": "null"}} if n == given else {"type": "null"}
+                        for n in ("cycle", "profile", "profile_csv")
+                    },
+                }
+                for given in ("cycle", "profile", "profile_csv")
+            ],
         },
     )
 
@@ -136,6 +147,7 @@ class SimulationRequest(StrategyOptions):
         min_length=1,
         max_length=8,
         description="power-split strategies (`GET /v1/strategies`), each at most once",
+        json_schema_extra={"uniqueItems": True},
     )
     repeat: SInt = Field(1, ge=1, le=100, description="repeat the cycle N times")
     round_trip: SBool = Field(False, description="append the cycle reversed (grade sign flipped)")
