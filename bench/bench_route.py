@@ -105,7 +105,9 @@ def measure(name: str, n_pairs: int, n_profile: int = 300) -> dict:  # noqa: C90
         f = file.replace(os.sep, "/")
         if f.endswith("gis/routing.py") and func == "route":
             total = cumtime
-        elif f.endswith("gis/routing.py") and func == "_assemble":
+        elif (f.endswith("gis/routing.py") and func == "_assemble") or (
+            f.endswith("gis/route_assembly.py") and func == "assemble"
+        ):
             assemble = cumtime
         elif f.endswith("gis/routing.py") and func == "snap_point":
             snap = cumtime
