@@ -37,25 +37,71 @@ def cached_sources(root: Path = ROOT) -> list[Path]:
     ]
 
 
-def cache_is_cold(root: Path = ROOT) -> bool:
-    """True when a kernel source has no cache index newer than itself (numba's own rule for a
+def cold_sources(root: Path = ROOT) -> list[Path]:
+    """The kernel sources with no cache index newer than themselves (numba's own rule for a
     stale entry is the source's modification time and size)."""
     if os.environ.get("NUMBA_CACHE_DIR"):
         base = Path(os.environ["NUMBA_CACHE_DIR"])
         index = {p.name: p for p in base.rglob("*.nbi")}
     else:
         index = {p.name: p for pkg in ("gis", "simcore") for p in (root / pkg).rglob("*.nbi")}
+    cold = []
     for src in cached_sources(root):
         entries = [p for name, p in index.items() if name.startswith(f"{src.stem}.")]
         if not entries or min(p.stat().st_mtime for p in entries) < src.stat().st_mtime:
-            return True
-    return False
+            cold.append(src)
+    return cold
+
+
+def cache_is_cold(root: Path = ROOT) -> bool:
+    """True when a kernel source has no cache index newer than itself (:func:`cold_sources`)."""
+    return bool(cold_sources(root))
+
+
+def _warm_strategies() -> None:
+    """Every registered strategy on one bundled cycle (the simcore kernels, no road)."""
+    from simcore.cycles import load_cycle
+    from simcore.problem import TripProblem
+    from simcore.strategies import get_strategy, list_strategies
+
+    problem = TripProblem.create(load_cycle("udds"))
+    for name in list_strategies():
+        get_strategy(name, **({"soc_points": 11} if name == "dp" else {})).solve(problem)
+
+
+def _warm_part(part: str) -> None:
+    """One half of the compile, in its own process (:func:`main`)."""
+    if part == "road":
+        from app.services.jobs import warm_up
+
+        warm_up(strategies=False)  # regions, routing, profile, velocity, eco and re-planning
+    else:
+        _warm_strategies()
 
 
 def main() -> int:
+    """Compile (or load) every kernel.
+
+    When most of the cache is cold, the road's kernels and the strategies' kernels (disjoint sets)
+    are compiled in two processes at once (numba compiles on one core per process), then
+    the server's whole warm-up runs here: it loads what the two compiled and compiles
+    anything they missed, so the cache ends complete either way (issue #28).
+    """
     from app.services.jobs import warm_up
 
     t0 = time.perf_counter()
+    # in parallel only when most sources are cold (a fresh clone): a cache missing a kernel
+    # or two (one the warm-up never runs stays "cold") compiles them faster in one process
+    cold = len(cold_sources())
+    if 2 * cold >= len(cached_sources()) and os.environ.get("PHEV_PRECOMPILE_SERIAL") != "1":
+        import multiprocessing as mp
+
+        ctx = mp.get_context("spawn")
+        procs = [ctx.Process(target=_warm_part, args=(part,)) for part in ("road", "strategies")]
+        for p in procs:
+            p.start()
+        for p in procs:
+            p.join()
     warm_up(strategies=True)
     print(f"[precompile] numba kernels ready in {time.perf_counter() - t0:.1f} s", file=sys.stderr)
     return 0
