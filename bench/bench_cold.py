@@ -122,17 +122,24 @@ def main() -> int:
             f"{np.median(base_c) / np.median(np_c):.2f}x | |",
         ]
     if args.compile:
-        with tempfile.TemporaryDirectory(prefix="phev-numba-cold-") as tmp:
-            env = dict(os.environ, NUMBA_CACHE_DIR=tmp)
-            load0 = os.getloadavg()[0]
-            w1, c1 = timed(["-m", "tests.precompile"], env)
-            load1 = os.getloadavg()[0]
-            w2, c2 = timed(["-m", "tests.precompile"], env)
-        rows += [
-            f"| first run after a clone: `python -m tests.precompile`, empty numba cache | "
-            f"{w1:.1f} | {c1:.1f} | {load0:.1f} -> {load1:.1f} |",
-            f"| the same, numba cache warm | {w2:.1f} | {c2:.1f} | {os.getloadavg()[0]:.1f} |",
-        ]
+        for label, extra in (
+            ("two processes (the default)", {}),
+            (
+                "one process (`PHEV_PRECOMPILE_SERIAL=1`)",
+                {"PHEV_PRECOMPILE_SERIAL": "1"},
+            ),
+        ):
+            with tempfile.TemporaryDirectory(prefix="phev-numba-cold-") as tmp:
+                env = dict(os.environ, NUMBA_CACHE_DIR=tmp, **extra)
+                load0 = os.getloadavg()[0]
+                w1, c1 = timed(["-m", "tests.precompile"], env)
+                load1 = os.getloadavg()[0]
+                w2, c2 = timed(["-m", "tests.precompile"], env)
+            rows += [
+                f"| first run after a clone, {label}: `python -m tests.precompile`, empty numba "
+                f"cache | {w1:.1f} | {c1:.1f} | {load0:.1f} -> {load1:.1f} |",
+                f"| the same, numba cache warm | {w2:.1f} | {c2:.1f} | {os.getloadavg()[0]:.1f} |",
+            ]
     table = "\n".join(rows)
     print(table)
     if args.no_write:

@@ -82,10 +82,13 @@ def _warm_part(part: str) -> None:
 def main() -> int:
     """Compile (or load) every kernel.
 
-    When most of the cache is cold, the road's kernels and the strategies' kernels (disjoint sets)
-    are compiled in two processes at once (numba compiles on one core per process), then
-    the server's whole warm-up runs here: it loads what the two compiled and compiles
-    anything they missed, so the cache ends complete either way (issue #28).
+    When most of the cache is cold (a fresh clone; ``PHEV_PRECOMPILE_SERIAL=1``: never), the
+    road's kernels and the strategies' kernels are first compiled in two processes at once
+    (numba compiles on one core per process); then the server's whole warm-up runs here: it
+    loads what they compiled and compiles anything they missed, so the cache ends complete
+    either way. Measured (bench/bench_cold.py, issue #28): at load 3 on 2 cores 22 s against
+    36 s in one process (37 against 33 s of CPU: imports and shared kernels twice); at load
+    11-15, when no core is free, 134 s against 75 s.
     """
     from app.services.jobs import warm_up
 
