@@ -207,6 +207,26 @@ class Settings(BaseSettings):
         description="Content-Security-Policy of HTML pages (the app's own pages load only its own scripts, styles and images)",
     )
 
+    # small revisions and their retention (issue #29; docs/DEPLOY.md "Revisions")
+    revision_keep_last: int = Field(
+        default=50,
+        ge=1,
+        le=100_000,
+        description="revisions of a plan always kept (the newest; the last one is what the next progress report is checked against)",
+    )
+    revision_retention_hours: float = Field(
+        default=24.0,
+        ge=0,
+        le=24 * 3650,
+        description="every revision is kept this long [hours]; older ones beyond the newest PHEV_REVISION_KEEP_LAST of their plan are deleted (checked hourly and as a plan gets new revisions); 0: only the newest N",
+    )
+    replan_cache_plans: int = Field(
+        default=256,
+        ge=1,
+        le=100_000,
+        description="re-planning contexts (a plan's route, road, predicted and eco velocity) each worker keeps in memory, least recently used dropped first (~1-3 MB each)",
+    )
+
     @field_validator("cors_origins", "api_keys", mode="before")
     @classmethod
     def _comma_list(cls, v):

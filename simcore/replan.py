@@ -367,23 +367,46 @@ def _ecms_soc_path(
 
 
 def _guess_bracket(
-    run: Callable[[float], np.ndarray], guess: float | None, target: float, s_max: float
+    run: Callable[[float], np.ndarray],
+    guess: float | None,
+    target: float,
+    s_max: float,
+    width: float = 0.25,
 ) -> tuple[float, float, np.ndarray | None, np.ndarray | None]:
-    """Return ``(lo, hi, path_lo, path_hi)`` after the runs at ``guess -+ 0.25``.
+    """Return ``(lo, hi, path_lo, path_hi)`` after the runs at ``guess -+ width``.
 
     A run ending at or below ``target`` moves ``lo`` up to its factor, one ending above moves
     ``hi`` down (and the second run is skipped); the paths are None where no run was made.
+    A first bracket narrower than 0.25 that misses widens x4 on the side of the answer while
+    it is still narrower than 0.25 (a re-plan's guess is close; when it is not, two more runs
+    instead of a search from 0 or ``s_max``).
     """
     lo, hi = 0.0, s_max
     path_lo: np.ndarray | None = None
     path_hi: np.ndarray | None = None
-    if guess is not None and 0.25 < guess < s_max - 0.25:
-        for x in (guess - 0.25, guess + 0.25):
-            path = run(x)
-            if path[-1] > target:
-                return lo, x, path_lo, path
-            lo, path_lo = x, path
-    return lo, hi, path_lo, path_hi
+    if guess is None or not width < guess < s_max - width:
+        return lo, hi, path_lo, path_hi
+    w = width
+    while True:  # below the guess
+        path = run(guess - w)
+        if path[-1] <= target:
+            lo, path_lo = guess - w, path
+            break
+        hi, path_hi = guess - w, path
+        w *= 4.0
+        if w > 0.25 + 1e-12 or guess - w <= 0.0:
+            return lo, hi, path_lo, path_hi
+    if path_hi is not None:  # bracketed below the guess
+        return lo, hi, path_lo, path_hi
+    w = width
+    while True:  # above the guess
+        path = run(guess + w)
+        if path[-1] > target:
+            return lo, guess + w, path_lo, path
+        lo, path_lo = guess + w, path
+        w *= 4.0
+        if w > 0.25 + 1e-12 or guess + w >= s_max:
+            return lo, hi, path_lo, path_hi
 
 
 def charge_depletion_factor(
@@ -397,6 +420,7 @@ def charge_depletion_factor(
     guess: float | None = None,
     engine_start_fuel_g: float | None = None,
     min_engine_on_s: float = 0.0,
+    guess_width: float = 0.25,
 ) -> ChargeDepletionFactor:
     """Return the constant factor whose ECMS run ends at the floor (module Notes).
 
@@ -417,13 +441,16 @@ def charge_depletion_factor(
         Reserve above the floor the ECMS keeps (as the strategies' ``soc_margin``).
     guess : float [-], optional
         A factor near the answer (the last one, when re-planning): the search brackets
-        ``guess +- 0.25`` first and widens only if the answer lies outside.
+        ``guess +- guess_width`` first and widens only if the answer lies outside.
     engine_start_fuel_g : float [g], optional
         Fuel of one engine start, weighed by the ECMS runs as the strategies'
         ``engine_start_fuel_g`` (default the vehicle's,
         :func:`simcore.strategies._kernels.start_fuel_g`; 0: free starts).
     min_engine_on_s : float [s]
         Minimum engine on-time after a start (the strategies' ``min_engine_on_s``).
+    guess_width : float [-]
+        Half-width of the first bracket around ``guess`` (0.25; a re-plan a report after the
+        last one, whose factor barely moved, uses less: fewer runs, the same tolerance).
 
     Notes
     -----
@@ -478,7 +505,7 @@ def charge_depletion_factor(
         s = co2_parity_equivalence_factor(problem)
         return result(s, run(s), False)
     # the bracket: soc_final(lo) <= target < soc_final(hi); a guess brackets +- 0.25 first
-    lo, hi, path_lo, path_hi = _guess_bracket(run, guess, target, float(s_max))
+    lo, hi, path_lo, path_hi = _guess_bracket(run, guess, target, float(s_max), guess_width)
     within_aer = False
     if path_lo is None:  # nothing reached the floor yet: does free battery energy reach it?
         path_lo = run(0.0)
@@ -486,7 +513,7 @@ def charge_depletion_factor(
         within_aer = bool(path_lo[-1] > target)
         if within_aer:  # out of reach: deplete as far as free battery energy would
             target = float(path_lo[-1]) + REACHABLE_MARGIN
-            lo, hi, path_g, path_hi = _guess_bracket(run, guess, target, float(s_max))
+            lo, hi, path_g, path_hi = _guess_bracket(run, guess, target, float(s_max), guess_width)
             path_lo = path_lo if path_g is None else path_g
     if path_hi is None:
         path_hi = run(s_max)

@@ -8,14 +8,11 @@ ISO 8601 in UTC; every plan and job carries ``links`` to itself and its related 
 
 from __future__ import annotations
 
-import base64
-import binascii
-import datetime as dt
 from functools import partial
 from typing import Annotated, Any, Literal
 from urllib.parse import urlencode
 
-from fastapi import APIRouter, Header, Query, Request, Response
+from fastapi import APIRouter, Header, Path, Query, Request, Response
 from fastapi.responses import JSONResponse
 from starlette.concurrency import run_in_threadpool
 
@@ -23,6 +20,7 @@ from app import http_cache
 from app.deps import ApiKeyDep, Services, ServicesDep
 from app.problems import ApiProblem
 from app.routes import ERRORS
+from app.routes.http_helpers import encode_cursor, iso, parse_cursor, plan_links, wants_csv
 from app.schemas import JobOut, PlanList, PlanOut, PlanRequest, ProgressRequest, RouteFeature
 from app.services.preflight import preflight_plan
 from app.store import new_id
@@ -66,40 +64,6 @@ JOB_LINKS = {
         "description": "The plan, once the job succeeded (`links.plan`)",
     },
 }
-
-
-def iso(ts: float | None) -> str | None:
-    """Seconds since the epoch -> ISO 8601 in UTC with milliseconds (``...Z``)."""
-    if ts is None:
-        return None
-    return (
-        dt.datetime.fromtimestamp(ts, dt.UTC)
-        .isoformat(timespec="milliseconds")
-        .replace("+00:00", "Z")
-    )
-
-
-def plan_links(
-    plan_id: str, strategies: list[str] | tuple[str, ...] = (), eco: bool = False
-) -> dict[str, Any]:
-    base = f"/v1/plans/{plan_id}"
-    traces = {s: f"{base}/trace.csv?strategy={s}" for s in strategies}
-    links: dict[str, Any] = {
-        "self": base,
-        "plan": base,
-        "report": f"{base}/report",
-        "route": f"{base}/route.geojson",
-        "route_geojson": f"{base}/route.geojson",
-        "job": f"/v1/jobs/{plan_id}",
-        "progress": f"{base}/progress",
-        "revisions": f"{base}/revisions",
-    }
-    if traces:
-        links["trace"] = next(iter(traces.values()))
-        links["traces"] = traces
-    if eco:  # the eco velocity at 1 Hz
-        links["eco_trace"] = f"{base}/trace.csv?strategy=eco"
-    return links
 
 
 def public_plan(plan: dict[str, Any]) -> dict[str, Any]:
@@ -339,26 +303,6 @@ async def _gone_or_not_found(
     )
 
 
-def _cursor(created_at: float, plan_id: str) -> str:
-    return base64.urlsafe_b64encode(f"{created_at!r}|{plan_id}".encode()).decode().rstrip("=")
-
-
-def _parse_cursor(cursor: str) -> tuple[float, str]:
-    try:
-        raw = base64.urlsafe_b64decode(cursor + "=" * (-len(cursor) % 4)).decode()
-        ts, pid = raw.split("|", 1)
-        return float(ts), pid
-    except (ValueError, binascii.Error, UnicodeDecodeError):
-        msg = "not a cursor from this listing; use the `next` link of a previous page, or omit it"
-        raise ApiProblem(
-            422,
-            "validation-error",
-            "Invalid request",
-            f"cursor: {msg}",
-            errors=[{"field": "cursor", "in": "query", "message": msg, "type": "cursor"}],
-        ) from None
-
-
 @router.get(
     "/plans",
     tags=["plans"],
@@ -384,7 +328,7 @@ async def list_plans(
 ):
     """One page of plans, newest first, with `links.next` (and `next_cursor`) while more remain.
     Keyset paging: a plan stored while you page never shifts or repeats a page."""
-    before = _parse_cursor(cursor) if cursor else None
+    before = parse_cursor(cursor) if cursor else None
     rows = await run_in_threadpool(svc.store.list_plans, limit + 1, before, region, api_key)
     more = len(rows) > limit
     rows = rows[:limit]
@@ -412,34 +356,10 @@ async def list_plans(
         "self": f"/v1/plans?{query}" + (f"&{urlencode({'cursor': cursor})}" if cursor else ""),
         "first": f"/v1/plans?{query}",
     }
-    next_cursor = _cursor(rows[-1]["created_at"], rows[-1]["id"]) if more else None
+    next_cursor = encode_cursor(rows[-1]["created_at"], rows[-1]["id"]) if more else None
     if next_cursor:
         links["next"] = f"/v1/plans?{query}&{urlencode({'cursor': next_cursor})}"
     return {"items": items, "next_cursor": next_cursor, "links": links}
-
-
-def _wants_csv(accept: str | None) -> bool:
-    """``Accept`` prefers text/csv over JSON (q-values honoured; no header: JSON)."""
-    if not accept:
-        return False
-    best: dict[str, float] = {}
-    for part in accept.split(","):
-        fields = [f.strip() for f in part.split(";")]
-        media, q = fields[0].lower(), 1.0
-        for f in fields[1:]:
-            if f.startswith("q="):
-                try:
-                    q = float(f[2:])
-                except ValueError:
-                    q = 0.0
-        best[media] = max(q, best.get(media, 0.0))
-    csv_q = best.get("text/csv", 0.0)
-    json_q = max(
-        best.get("application/json", 0.0),
-        best.get("*/*", 0.0) * 0.999,
-        best.get("application/*", 0.0),
-    )
-    return csv_q > 0 and csv_q >= json_q
 
 
 @router.get(
@@ -474,7 +394,7 @@ async def get_plan(
     (plans never change); `If-None-Match` with the tag answers 304. `Accept: text/csv` (or
     `?format=csv`) gives the results table as CSV instead: one row per strategy."""
     created, plan = await load_plan(svc, plan_id, api_key)
-    as_csv = format == "csv" or (format is None and _wants_csv(request.headers.get("accept")))
+    as_csv = format == "csv" or (format is None and wants_csv(request.headers.get("accept")))
     tag = http_cache.etag("plan", plan_id, "csv" if as_csv else "json")
     headers = http_cache.cache_headers(tag, http_cache.IMMUTABLE, vary="Accept")
     if http_cache.matches(request, tag):
@@ -618,10 +538,20 @@ async def get_plan_trace(
     return Response(text, media_type=CSV_MEDIA_TYPE, headers=headers)
 
 
-def _replan(
-    svc: Services, plan_id: str, created: float, plan: dict[str, Any] | None, body: ProgressRequest
-):
-    from app.services.replan import ProgressError, cached_context, plan_context, progress
+Detail = Annotated[
+    Literal["compact", "full"],
+    Query(
+        description="`compact` (default): the SOC references and eco profile ahead as packed "
+        "integer arrays and the rest of the route by reference to the plan "
+        "(app/store/revisions_compact.py); `full`: every array as a JSON list and the rest of "
+        "the route as GeoJSON"
+    ),
+]
+
+
+def _context(svc: Services, plan_id: str, created: float, plan: dict[str, Any] | None):
+    """The plan's re-planning context: this worker's cached one, or built from the stored plan."""
+    from app.services.replan import cached_context, plan_context
 
     ctx = cached_context(plan_id, created) if plan is None else None
     if ctx is None:  # not cached (or dropped from the cache meanwhile): from the stored plan
@@ -630,7 +560,32 @@ def _replan(
             if stored is None:
                 raise _not_found("plan", plan_id)
             created, plan = stored
-        ctx = plan_context(plan_id, plan, created)
+        ctx = plan_context(plan_id, plan, created, cache_size=svc.settings.replan_cache_plans)
+    return ctx
+
+
+def _revision_links(plan_id: str, n: int) -> dict[str, str]:
+    return {
+        "self": f"/v1/plans/{plan_id}/revisions/{n}",
+        "full": f"/v1/plans/{plan_id}/revisions/{n}?detail=full",
+        "plan": f"/v1/plans/{plan_id}",
+        "route": f"/v1/plans/{plan_id}/route.geojson",
+        "revisions": f"/v1/plans/{plan_id}/revisions",
+    }
+
+
+def _replan(
+    svc: Services,
+    plan_id: str,
+    created: float,
+    plan: dict[str, Any] | None,
+    body: ProgressRequest,
+    detail: str,
+):
+    from app.services.replan import ProgressError, progress
+    from app.store.revisions_compact import compact_revision, purge_revisions
+
+    ctx = _context(svc, plan_id, created, plan)
     last = svc.store.last_revision(plan_id)
     try:  # checked against the last revision; a refused report stores nothing
         rev = progress(
@@ -643,22 +598,29 @@ def _replan(
             speed_mps=body.speed_mps,
             horizon_m=body.horizon_m,
             previous=last,
+            plan_id=plan_id,
         )
     except ProgressError as exc:
         raise ApiProblem(
             422, "invalid-progress", "Progress report does not fit the plan", str(exc)
         ) from None
-    n, now = svc.store.add_revision(plan_id, body.model_dump(mode="json"), rev)
+    small = compact_revision(rev)
+    n, now = svc.store.add_revision(plan_id, body.model_dump(mode="json"), small)
+    s = svc.settings
+    if n % s.revision_keep_last == 0:  # this plan's own retention, every N revisions
+        purge_revisions(
+            svc.store,
+            keep_last=s.revision_keep_last,
+            older_than=now - s.revision_retention_hours * 3600.0,
+            plan_id=plan_id,
+        )
+    out = rev if detail == "full" else small
     return {
         "plan_id": plan_id,
         "revision": n,
         "created_at": now,
-        "links": {
-            "self": f"/v1/plans/{plan_id}/revisions/{n}",
-            "plan": f"/v1/plans/{plan_id}",
-            "revisions": f"/v1/plans/{plan_id}/revisions",
-        },
-        **rev,
+        "links": _revision_links(plan_id, n),
+        **out,
     }
 
 
@@ -668,11 +630,17 @@ def _replan(
     status_code=201,
     summary="Report the vehicle's position, SOC and time; get the plan for the rest of the trip",
 )
-async def post_progress(plan_id: str, body: ProgressRequest, svc: ServicesDep, api_key: ApiKeyDep):
+async def post_progress(
+    plan_id: str,
+    body: ProgressRequest,
+    svc: ServicesDep,
+    api_key: ApiKeyDep,
+    detail: Detail = "compact",
+):
     """The rest of the route from the snapped position (re-routed when off the route), the SOC
     reference from the current SOC to the floor (thesis eq. 4.6), the equivalence factor of the
     charge-depletion plan for the rest, and the eco velocity ahead; stored as the plan's next
-    revision (`GET /v1/plans/{id}/revisions`)."""
+    revision (`GET /v1/plans/{id}/revisions`). Compact by default (a few KB: `detail`)."""
     from app.services.replan import cached_context
 
     # a plan this process re-plans already: only its key and time are read, not the plan
@@ -680,36 +648,61 @@ async def post_progress(plan_id: str, body: ProgressRequest, svc: ServicesDep, a
     plan: dict[str, Any] | None = None
     if stamp is None or cached_context(plan_id, stamp) is None:
         stamp, plan = await load_plan(svc, plan_id, api_key)
-    out = await run_in_threadpool(_replan, svc, plan_id, stamp, plan, body)
-    # plain JSON types already: rendered directly (FastAPI's generic encoder walks every float
-    # of the eco profile, ~6 ms of a ~30 ms update)
+    out = await run_in_threadpool(_replan, svc, plan_id, stamp, plan, body, detail)
+    # plain JSON types already: rendered directly (FastAPI's generic encoder walks every float)
     return JSONResponse(out, status_code=201, headers={"Location": out["links"]["self"]})
+
+
+def _expanded(svc: Services, plan_id: str, created: float, revs: list[dict[str, Any]]):
+    from app.store.revisions_compact import expand_revision, is_compact
+
+    if not any(is_compact(r) for r in revs):
+        return revs
+    ctx = _context(svc, plan_id, created, None)
+    return [expand_revision(r, ctx) for r in revs]
 
 
 @router.get(
     "/plans/{plan_id}/revisions", tags=["plans"], summary="Every re-plan of a plan, oldest first"
 )
-async def get_revisions(plan_id: str, svc: ServicesDep, api_key: ApiKeyDep):
-    await load_plan(svc, plan_id, api_key)
+async def get_revisions(
+    plan_id: str, svc: ServicesDep, api_key: ApiKeyDep, detail: Detail = "compact"
+):
+    """The plan's stored revisions (those retention keeps: docs/DEPLOY.md "Revisions")."""
+    created, _ = await load_plan(svc, plan_id, api_key)
     revs = await run_in_threadpool(svc.store.list_revisions, plan_id)
+    if detail == "full":
+        revs = await run_in_threadpool(_expanded, svc, plan_id, created, revs)
     return {"plan_id": plan_id, "count": len(revs), "revisions": revs}
 
 
 @router.get(
     "/plans/{plan_id}/revisions/{revision}", tags=["plans"], summary="One re-plan of a plan"
 )
-async def get_revision(plan_id: str, revision: int, svc: ServicesDep, api_key: ApiKeyDep):
-    await load_plan(svc, plan_id, api_key)
-    revs = await run_in_threadpool(svc.store.list_revisions, plan_id)
-    for r in revs:
-        if r["revision"] == revision:
-            return {"plan_id": plan_id, **r}
-    raise ApiProblem(
-        404,
-        "unknown-revision",
-        "Unknown revision",
-        f"plan {plan_id!r} has {len(revs)} revision(s); no revision {revision}",
-    )
+async def get_revision(
+    plan_id: str,
+    revision: Annotated[int, Path(ge=1, le=10**9)],
+    svc: ServicesDep,
+    api_key: ApiKeyDep,
+    detail: Detail = "compact",
+):
+    from app.store.revisions_compact import count_revisions
+    from app.store.revisions_compact import get_revision as read_revision
+
+    created, _ = await load_plan(svc, plan_id, api_key)
+    rev = await run_in_threadpool(read_revision, svc.store, plan_id, revision)
+    if rev is None:
+        have = await run_in_threadpool(count_revisions, svc.store, plan_id)
+        raise ApiProblem(
+            404,
+            "unknown-revision",
+            "Unknown revision",
+            f"plan {plan_id!r} has {have} revision(s) stored; no revision {revision} (removed "
+            "by retention, or not made yet)",
+        )
+    if detail == "full":
+        rev = (await run_in_threadpool(_expanded, svc, plan_id, created, [rev]))[0]
+    return {"plan_id": plan_id, **rev}
 
 
 @router.get(

@@ -249,12 +249,20 @@ class JobRunner:
         self._stop = threading.Event()
         self._beat: threading.Thread | None = None
         self._next_purge = 0.0
+        self._next_revision_purge = 0.0
         self.pending = 0
         #: the API's admission counter (set by ``create_app``): claimed jobs take its slots too
         self.admission: Any = None
         self.ready = False
         self.stopping = False  # set by shutdown(): work ending now was interrupted, not crashed
-        self.counts = {"claimed": 0, "requeued": 0, "interrupted": 0, "crashed": 0, "purged": 0}
+        self.counts = {
+            "claimed": 0,
+            "requeued": 0,
+            "interrupted": 0,
+            "crashed": 0,
+            "purged": 0,
+            "revisions_purged": 0,
+        }
 
     @property
     def workers(self) -> int:
@@ -431,6 +439,17 @@ class JobRunner:
                 f"older than {s.plan_retention_days:g} days (PHEV_PLAN_RETENTION_DAYS)",
             )
             self._next_purge = time.time() + RETENTION_CHECK_S
+        if time.time() >= self._next_revision_purge:  # revisions' own retention (#29)
+            from app.store.revisions_compact import purge_revisions
+
+            self.counts["revisions_purged"] = self.counts.get("revisions_purged", 0) + (
+                purge_revisions(
+                    self.store,
+                    keep_last=s.revision_keep_last,
+                    older_than=time.time() - s.revision_retention_hours * 3600.0,
+                )
+            )
+            self._next_revision_purge = time.time() + RETENTION_CHECK_S
         if s.store_max_mb > 0:
             self.counts["purged"] += self.store.purge_to_size(
                 int(s.store_max_mb * 1e6),

@@ -85,5 +85,6 @@ revisions = Table(
     Column("revision", Integer, primary_key=True),
     Column("created_at", Float, nullable=False),
     Column("request_json", Text, nullable=False),
-    Column("revision_json", Text, nullable=False),
+    Column("revision_json", Text, nullable=False),  # compact from revision 0009 on
+    Index("ix_revisions_created", "created_at"),  # revision retention
 )

@@ -222,7 +222,7 @@ def test_progress_api_and_revisions(client, tmp_path):
     coords = r.json()["route"]["geojson"]["geometry"]["coordinates"]
     lon, lat = coords[len(coords) // 3]
     a = client.post(
-        f"/v1/plans/{pid}/progress",
+        f"/v1/plans/{pid}/progress?detail=full",  # every array as a list (#29: compact default)
         json={"lat_deg": lat + 5e-5, "lon_deg": lon, "soc": 0.9, "time_s": 150},
     )
     assert a.status_code == 201, a.text
@@ -278,7 +278,7 @@ def test_off_route_is_rerouted_to_rejoin_the_trip(client):
     pid = client.post("/v1/plans", json={**SHORT_PLAN, "strategies": ["aecms"]}).json()["id"]
     # on Kenny Rd north of Lane Avenue, ~400 m off this route (which turns onto Lane Avenue)
     r = client.post(
-        f"/v1/plans/{pid}/progress",
+        f"/v1/plans/{pid}/progress?detail=full",
         json={"lat_deg": 40.0114, "lon_deg": -83.0364, "soc": 0.85, "time_s": 300},
     )
     assert r.status_code == 201, r.text
@@ -292,7 +292,7 @@ def test_off_route_is_rerouted_to_rejoin_the_trip(client):
     # further along that detour: re-planned along it, not routed again
     lon2, lat2 = line[len(line) // 3]
     r2 = client.post(
-        f"/v1/plans/{pid}/progress",
+        f"/v1/plans/{pid}/progress?detail=full",
         json={"lat_deg": lat2 + 2e-5, "lon_deg": lon2, "soc": 0.84, "time_s": 340},
     )
     assert r2.status_code == 201, r2.text
@@ -312,7 +312,7 @@ def test_off_route_is_rerouted_to_rejoin_the_trip(client):
     coords = client.get(f"/v1/plans/{pid}").json()["route"]["geojson"]["geometry"]["coordinates"]
     lon3, lat3 = coords[(2 * len(coords)) // 3]
     rev3 = client.post(
-        f"/v1/plans/{pid}/progress",
+        f"/v1/plans/{pid}/progress?detail=full",
         json={"lat_deg": lat3, "lon_deg": lon3, "soc": 0.8, "time_s": 500},
     ).json()
     assert rev3["position"]["on_route"] and not rev3["rerouted"]
