@@ -209,7 +209,7 @@ class Settings(BaseSettings):
 
     # small revisions and their retention (issue #29; docs/DEPLOY.md "Revisions")
     revision_keep_last: int = Field(
-        default=50,
+        default=10,
         ge=1,
         le=100_000,
         description="revisions of a plan always kept (the newest; the last one is what the next progress report is checked against)",

@@ -65,12 +65,23 @@ TRIPS: list[tuple[float, dict[str, Any]]] = [
             "region": "columbus",
             "origin": KINNEAR,
             "destination": BROADWAY,
-            "via": [[40.0114, -83.0364], [40.0186, -83.0347]],
+            "via": [
+                {"lat_deg": 40.0114, "lon_deg": -83.0364},
+                {"lat_deg": 40.0186, "lon_deg": -83.0347},
+            ],
             "round_trips": 4,
-            "eco_time_slack": 0.05,
+            "eco_velocity": {"time_slack": 0.05},
         },
     ),
-    (0.2, {"region": "columbus", "origin": KINNEAR, "destination": BROADWAY}),
+    (
+        0.2,
+        {
+            "region": "columbus",
+            "origin": KINNEAR,
+            "destination": BROADWAY,
+            "eco_velocity": {"time_slack": 0.0},
+        },
+    ),
     (
         0.2,
         {
@@ -78,7 +89,7 @@ TRIPS: list[tuple[float, dict[str, Any]]] = [
             "origin": KINNEAR,
             "destination": BROADWAY,
             "round_trips": 2,
-            "eco_time_slack": 0.05,
+            "eco_velocity": {"time_slack": 0.05},
         },
     ),
     (
@@ -87,6 +98,7 @@ TRIPS: list[tuple[float, dict[str, Any]]] = [
             "region": "portland",
             "origin": {"lat_deg": 45.5152, "lon_deg": -122.6500},
             "destination": {"lat_deg": 45.5122, "lon_deg": -122.6587},
+            "eco_velocity": {"time_slack": 0.05},
         },
     ),
 ]
@@ -209,13 +221,12 @@ def plan_trips(url: str, trips=TRIPS, timeout_s: float = 900.0) -> list[Trip]:
 
 
 def copy_plans(
-    store_target: str, trips: list[Trip], n: int, seed: int = 1
+    store_target: str, trips: list[Trip], n: int, shares: list[float], seed: int = 1
 ) -> list[tuple[str, int]]:
-    """``n`` stored plans (id, trip index) copied from the planned ones, drawn by the mix."""
+    """``n`` stored plans (id, trip index) copied from the planned ones, drawn by ``shares``."""
     from app.store import Store, new_id
 
     rng = random.Random(seed)
-    shares = [s for s, _ in TRIPS[: len(trips)]]
     store = Store(store_target)
     docs = {}
     for i, t in enumerate(trips):
@@ -309,12 +320,25 @@ async def _drive(
     every_s: float,
     compression: float,
     seed: int,
+    timeout_s: float = 30.0,
 ) -> tuple[Result, float]:
     res = Result()
     limits = httpx.Limits(max_connections=400, max_keepalive_connections=400)
-    clients = [httpx.AsyncClient(base_url=u, timeout=30.0, limits=limits) for u in urls]
+    clients = [httpx.AsyncClient(base_url=u, timeout=timeout_s, limits=limits) for u in urls]
     rng = random.Random(seed)
     t_start = time.perf_counter() + 1.0
+
+    async def monitor() -> None:
+        while True:
+            await asyncio.sleep(10.0)
+            print(
+                f"[fleet {time.perf_counter() - t_start:5.0f} s] sent {res.sent}, served "
+                f"{res.ok}, errors {sum(res.errors.values())}",
+                file=sys.stderr,
+                flush=True,
+            )
+
+    watch = asyncio.create_task(monitor())
     try:
         await asyncio.gather(
             *(
@@ -334,6 +358,7 @@ async def _drive(
             )
         )
     finally:
+        watch.cancel()
         for c in clients:
             await c.aclose()
     return res, time.perf_counter() - t_start
@@ -402,9 +427,12 @@ def run_fleet(
     server_pids: list[int] | None = None,
     seed: int = 1,
     trips=TRIPS,
+    timeout_s: float = 30.0,
 ) -> dict[str, Any]:
     """Plan, copy, warm each trip's context on every server, drive; returns the numbers."""
+    print("[fleet] planning the trips", file=sys.stderr, flush=True)
     planned = plan_trips(urls[0], trips)
+    print("[fleet] copying the plans, warming the contexts", file=sys.stderr, flush=True)
     fleet = copy_plans(store_target, planned, vehicles, [x for x, _ in trips], seed)
     with httpx.Client(timeout=600) as c:  # every replica builds each trip's context once
         for u in urls:
@@ -417,7 +445,9 @@ def run_fleet(
     procs = [psutil.Process(p) for p in server_pids or []]
     size0, revs0, cpu0 = store_bytes(store_target), count_revisions(store_target), cpu_s(procs)
     load0 = os.getloadavg()[0]
+    print("[fleet] driving", file=sys.stderr, flush=True)
     res, wall = asyncio.run(_drive(urls, fleet, planned, duration_s, every_s, compression, seed))
+    print("[fleet] measuring the store", file=sys.stderr, flush=True)
     cpu1, load1 = cpu_s(procs), os.getloadavg()[0]
     size1, revs1 = store_bytes(store_target), count_revisions(store_target)
     lat = np.array(res.latency_s) * 1000 if res.latency_s else np.array([math.nan])

@@ -34,8 +34,12 @@ trip), its ``soc`` and the elapsed ``time_s``. The answer (a *revision* of the p
   time left.
 
 The plan's own data (route, road profile, predicted and eco velocity, candidate tables) is
-rebuilt once per process from the stored plan's options and kept in a small cache, so an
-update on the route costs a snap, a few ECMS runs and one short DP.
+rebuilt once per process from the stored plan's options and kept in a bounded cache shared by
+plans made from the same inputs (:mod:`app.services.replan_context`), so an update on the route
+costs a snap, a few ECMS runs and one short DP. Split by seam: the context and the constants
+(:mod:`~app.services.replan_context`), matching and the plausibility checks
+(:mod:`~app.services.replan_match`), the parts of a revision (:mod:`~app.services.replan_rest`),
+re-routing (:mod:`~app.services.replan_reroute`); the names are re-exported here.
 """
 
 from __future__ import annotations

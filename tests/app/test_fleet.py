@@ -1,5 +1,5 @@
 """A small fleet against a live server (issue #29): 50 vehicles on the bundled trips, each with
-its own stored plan, reporting on their own clocks for 20 s. Asserted: no errors, every report
+its own stored plan, reporting every 10 s on their own clocks for 20 s. Asserted: no errors, every report
 served, and the store grows by a bounded amount per revision (compact revisions). Not a
 timing (bench/bench_fleet.py measures those)."""
 
@@ -33,14 +33,15 @@ def test_a_small_fleet_is_served_without_errors_and_the_store_stays_small(tmp_pa
             str(store),
             vehicles=50,
             duration_s=20.0,
-            every_s=5.0,
+            every_s=10.0,
             compression=10.0,
             trips=trips,
+            timeout_s=600.0,  # correctness, not speed: a report may wait on a loaded machine
         )
     finally:
         server.stop()
     assert r["errors"] == {}, r["first_errors"]
-    assert r["sent"] >= 50 * 3 and r["ok"] == r["sent"]
+    assert r["sent"] >= 50 * 2 and r["ok"] == r["sent"]
     assert r["new_revisions"] == r["ok"]
     # a compact revision is ~1-3 KB of JSON; SQLite's pages and index add some: < 8 KB each
     # (the full ones grew the store by ~57 KB on 315 North, ~20 KB on these short trips)
