@@ -275,8 +275,8 @@ async def _vehicle(
     k = 0
     while True:
         wall = t_start + phase + k * every_s
-        if wall - t_start >= duration_s:
-            return
+        if wall - t_start >= duration_s or time.perf_counter() - t_start >= duration_s:
+            return  # the run is over (a vehicle held up by slow answers sends fewer reports)
         await asyncio.sleep(max(0.0, wall - time.perf_counter()))
         t_trip = start_trip_s + c * (wall - t_start)
         d, lat, lon = trip.where(max(t_trip - late_s, 0.0))
@@ -365,7 +365,8 @@ async def _drive(
 
 
 def store_bytes(target: str) -> int:
-    """The store's size: the SQLite file and its WAL, or PostgreSQL's database size."""
+    """The store's size: the SQLite file (and what is left of its WAL after a checkpoint), or
+    PostgreSQL's database size."""
     if "://" in target:
         from sqlalchemy import create_engine, text
 
@@ -376,7 +377,11 @@ def store_bytes(target: str) -> int:
             n = int(conn.execute(text("SELECT pg_database_size(current_database())")).scalar_one())
         eng.dispose()
         return n
+    import sqlite3
+
     p = Path(target)
+    with sqlite3.connect(p, timeout=60) as con:  # the WAL's page churn folded in first
+        con.execute("PRAGMA wal_checkpoint(TRUNCATE)")
     return sum(q.stat().st_size for q in (p, Path(f"{p}-wal")) if q.exists())
 
 

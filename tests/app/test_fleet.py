@@ -6,6 +6,7 @@ timing (bench/bench_fleet.py measures those)."""
 from __future__ import annotations
 
 import importlib.util
+import sys
 
 import pytest
 
@@ -16,6 +17,7 @@ def _bench():
     spec = importlib.util.spec_from_file_location("bench_fleet", ROOT / "bench" / "bench_fleet.py")
     assert spec is not None and spec.loader is not None
     mod = importlib.util.module_from_spec(spec)
+    sys.modules["bench_fleet"] = mod  # its dataclasses look their module up
     spec.loader.exec_module(mod)
     return mod
 
