@@ -104,7 +104,9 @@ def run(args: argparse.Namespace) -> int:
         "speed_mps": args.speed_mps,
         "horizon_m": args.horizon_m,
     }
-    n, _ = store.add_revision(args.plan_id, request, rev)
+    from app.store.revisions_compact import compact_revision
+
+    n, _ = store.add_revision(args.plan_id, request, compact_revision(rev))  # as the API stores it
     if args.json:
         print(json.dumps({"plan_id": args.plan_id, "revision": n, **rev}))
         return 0
