@@ -4,11 +4,8 @@ itself is a row of ``jobs`` (kind ``batch``).
 
 Additive: a new table, nothing else changes.
 
-Merging: this branch was cut from revision 0008 while revision 0009 was written on another
-branch; when both are on one line, ``down_revision`` is the newer of the two (``"0009"``).
-
 Revision ID: 0010
-Revises: 0008
+Revises: 0009
 """
 
 from __future__ import annotations
@@ -17,7 +14,7 @@ import sqlalchemy as sa
 from alembic import op
 
 revision = "0010"
-down_revision = "0008"
+down_revision = "0009"
 branch_labels = None
 depends_on = None
 
