@@ -73,6 +73,7 @@ class BatchTrip(Strict):
         None,
         min_length=1,
         max_length=MAX_STRATEGIES,
+        json_schema_extra={"uniqueItems": True},
         description="this trip's strategies (default the batch's)",
     )
 
@@ -121,6 +122,7 @@ class BatchRequest(Strict):
         default_factory=lambda: [StrategyName(n) for n in BATCH_STRATEGIES],
         min_length=1,
         max_length=MAX_STRATEGIES,
+        json_schema_extra={"uniqueItems": True},
         description="strategies of every trip that names none (default ev_cs, aecms, dp)",
     )
     region: str | None = Field(

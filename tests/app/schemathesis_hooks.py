@@ -51,6 +51,7 @@ VALUE_ERRORS = {
 #: (path, query field) whose valid values depend on stored data.
 SEMANTIC_FIELDS = {
     ("/v1/plans", "cursor"),  # a cursor from this listing
+    ("/v1/batches/{batch_id}/results", "cursor"),  # a cursor from this batch's results
     ("/v1/plans/{plan_id}/trace.csv", "strategy"),  # one of the plan's strategies
 }
 
@@ -73,6 +74,14 @@ def semantic_refusals_only(ctx, response, case):
     if meta is None or not meta.generation.mode.is_positive:
         return None
     if response.status_code not in (400, 422):
+        return None
+    if any(
+        isinstance(v, str) and v.startswith("{") and v.endswith("}")
+        for v in (getattr(case, "path_parameters", None) or {}).values()
+    ):
+        # the stateful phase's inferred link from tiles.json's URL template
+        # (.../tiles/{z}/{x}/{y}.pbf) fills the integer path parameters with the template's
+        # own "{z}": not a schema-valid request, whatever the generation mode says
         return None
     try:
         body = response.json()
