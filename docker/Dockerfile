@@ -31,6 +31,7 @@ COPY gis ./gis
 COPY simcore ./simcore
 COPY research ./research
 COPY phev_errors ./phev_errors
+COPY phev_numba ./phev_numba
 RUN pip install --no-deps ".${EXTRAS}" \
  && pip check \
  && useradd --system --uid 10001 --home-dir /data --create-home phev \

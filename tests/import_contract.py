@@ -3,7 +3,8 @@
 Rules:
 
 1. ``gis`` and ``simcore`` are libraries: neither imports the other, ``app`` or ``research``;
-   both may import ``phev_errors`` (their shared error base), which imports none of ours.
+   both may import ``phev_errors`` (their shared error base) and ``phev_numba`` (their kernel
+   cache upkeep), which import none of ours.
 2. One direction between the app and the reproduce study: ``app`` calls ``research``
    (``phev-planner reproduce``, ``sweep``, batch points); ``research`` never imports ``app``
    (what it needs from the app, e.g. running a plan, is passed in).
@@ -21,12 +22,13 @@ import sys
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-PACKAGES = ("app", "gis", "simcore", "research", "phev_errors")
+PACKAGES = ("app", "gis", "simcore", "research", "phev_errors", "phev_numba")
 #: package -> the packages it may import (besides itself and third-party ones)
 ALLOWED = {
     "phev_errors": set(),
-    "gis": {"phev_errors"},
-    "simcore": {"phev_errors"},
+    "phev_numba": set(),
+    "gis": {"phev_errors", "phev_numba"},
+    "simcore": {"phev_errors", "phev_numba"},
     "research": {"gis", "simcore", "phev_errors"},
     "app": {"gis", "simcore", "research", "phev_errors"},
 }

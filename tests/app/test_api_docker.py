@@ -15,7 +15,7 @@ def test_dockerfile():
     ].startswith("FROM python:3.11-slim")
     assert "\nUSER phev" in text and "useradd" in text
     assert "HEALTHCHECK" in text and "/healthz" in text
-    for folder in ("app", "gis", "simcore", "research", "phev_errors"):
+    for folder in ("app", "gis", "simcore", "research", "phev_errors", "phev_numba"):
         assert f"COPY {folder} ./{folder}" in text
     assert '"phev-planner", "serve"' in text
 
