@@ -83,7 +83,10 @@ def plan_out(plan_id: str, created_at: float, plan: dict[str, Any]) -> dict[str,
 
 def job_out(job: dict[str, Any]) -> dict[str, Any]:
     links: dict[str, Any] = {"self": f"/v1/jobs/{job['id']}", "job": f"/v1/jobs/{job['id']}"}
-    if job["status"] == "succeeded":
+    if job.get("kind") == "batch":  # a fleet batch (POST /v1/batches): its own resource
+        base = f"/v1/batches/{job['id']}"
+        links = {"batch": base, "results": f"{base}/results"} | links
+    elif job["status"] == "succeeded":
         links = plan_links(job["id"], (job.get("request") or {}).get("strategies") or ()) | links
     out = {k: job[k] for k in ("id", "kind", "status", "stage", "progress", "error")}
     return out | {

@@ -87,7 +87,12 @@ def all_rows(client, batch_id: str, limit: int) -> list[dict]:
 def test_bad_rows_are_errors_and_the_rest_equal_single_plans(client, finished):
     assert finished["done"] == len(TRIPS) and finished["errors"] == len(EXPECTED_ERRORS)
     assert finished["progress"] == 1.0
-    assert client.get(f"/v1/jobs/{finished['id']}").json()["kind"] == "batch"
+    job = client.get(f"/v1/jobs/{finished['id']}").json()
+    assert job["kind"] == "batch"
+    # the job's links lead to the batch and its rows (a plan's links would answer 404)
+    for name in ("batch", "results"):
+        assert client.get(job["links"][name]).status_code == 200, name
+    assert "plan" not in job["links"]
     rows = all_rows(client, finished["id"], limit=2)  # three pages
     assert [r["index"] for r in rows] == list(range(len(TRIPS)))
     assert [r["trip_id"] for r in rows] == [t["trip_id"] for t in TRIPS]
