@@ -60,6 +60,7 @@ COMMAND_MODULES = [
     "regions",
     "places",
     "replan",
+    "evaluate",
     "reproduce",
     "sweep",
     "serve",
