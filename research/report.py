@@ -426,6 +426,10 @@ def write_report(
         from research.eco import eco_section
 
         a(eco_section(an["eco"]))
+    if an.get("robustness"):
+        from research.robustness import robustness_section
+
+        a(robustness_section(an["robustness"]))
     a("## How to rerun\n")
     a(
         "```console\n$ phev-planner reproduce --out docs            # full run (this report)\n"

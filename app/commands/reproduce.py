@@ -117,6 +117,11 @@ def reproduce(
 
     # issue #14: CO2 saved by the eco velocity
     analyses["eco"] = eco_runs(_plan_eco, THESIS_315_NORTH, DEFAULT_STRATEGIES, quick)
+    from app.services.evaluation import evaluate_route
+    from research.robustness import robustness_runs
+
+    # issue #24: the strategies on realized drives, against the DP in hindsight
+    analyses["robustness"] = robustness_runs(evaluate_route, THESIS_315_NORTH, quick)
     figures = make_figures(analyses, fig_dir)
     meta = {
         "quick": quick,
