@@ -28,6 +28,7 @@ LABELS = {
     "aecms_dp": "A-ECMS, the DP plan's SOC path",
     "aecms_preview_dp": "preview A-ECMS (60 s of the prediction), DP path",
     "ecms_dp_factor": "ECMS at the DP plan's factor",
+    "aecms_replan": "A-ECMS re-planned every 4 km on the prediction",
 }
 
 
@@ -134,7 +135,7 @@ def robustness_section(results: Sequence[Mapping[str, Any]]) -> str:
         "handed it (`simcore/evaluation.py`): the references by distance, the preview from the "
         "prediction on its own schedule, the DP plan's factor. The bound is the DP in hindsight "
         "on each realized drive (free end, priced like every strategy); regret = CO2 − that "
-        "bound, per drive. Re-planning on the way is not evaluated yet.\n"
+        "bound, per drive.\n"
     )
     for r in results:
         L.append(

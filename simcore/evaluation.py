@@ -19,6 +19,13 @@ Strategies (the keys of the result):
   time since departure (the plan's schedule; after the predicted arrival the preview stands).
 * ``ecms_dp_factor`` -- constant-factor ECMS (no penalty) at the DP plan's equivalence factor
   (its co-state at the start, :func:`simcore.strategies.dp.costate_equivalence_factor`).
+* ``aecms_replan`` -- the vehicle re-plans every :data:`REPLAN_EVERY_M` (4 km): from where it
+  is (its distance along the route, matched to the predicted drive in proportion to the
+  route's length) and its SOC, the cloud solves the charge-depletion factor of the rest of the
+  *predicted* drive (:func:`simcore.replan.charge_depletion_factor`) and hands its SOC path
+  (:func:`simcore.replan.plan_soc_reference`) and factor; the vehicle drives A-ECMS on them
+  until the next re-plan (the legs joined as ``scripts/replan_legs.py`` joins them: the SOC
+  carried over, engine starts counted over the joined steps).
 
 The lower bound ``hindsight_dp`` is the DP on the realized drive with its end free (priced by
 the grid term, ``terminal="free"``): every strategy above is a control sequence on the same
@@ -59,7 +66,11 @@ EVALUATED_STRATEGIES: tuple[str, ...] = (
     "aecms_dp",
     "aecms_preview_dp",
     "ecms_dp_factor",
+    "aecms_replan",
 )
+
+#: How often the vehicle re-plans in ``aecms_replan`` [m] ("every few km", issue #24).
+REPLAN_EVERY_M = 4000.0
 
 #: Common distance grid of the speed comparison [m].
 RMSE_GRID_M = 10.0
@@ -166,7 +177,7 @@ def _referenced(
 
 def _run(
     name: str, plan: EvaluationPlan, problem: TripProblem, cycle: DriveCycle
-) -> StrategyResult:
+) -> StrategyResult | _Joined:
     from simcore.strategies import get_strategy
 
     length = float(plan.predicted.distance_m[-1])
@@ -184,6 +195,8 @@ def _run(
         p = _referenced(problem, plan.dp_ref_distance_m, plan.dp_ref_soc, length)
         prev = preview_on_schedule(plan.predicted, cycle)
         return get_strategy("aecms_preview", soc_reference="dp", preview_cycle=prev).solve(p)
+    if name == "aecms_replan":
+        return _replanned(plan, problem)
     if name == "ecms_dp_factor":
         return get_strategy(
             "ecms", equivalence_factor=plan.dp_equivalence_factor, penalty=False
@@ -191,6 +204,76 @@ def _run(
     raise ValueError(
         f"unknown evaluated strategy {name!r}; known: {', '.join(EVALUATED_STRATEGIES)}"
     )
+
+
+@dataclass(frozen=True)
+class _Joined:
+    """The headline of a drive made of re-planned legs (what :func:`evaluate_cycle` reads)."""
+
+    co2: Any
+    soc_final: float
+    engine_starts: int
+    soc_floor_violation_steps: int
+
+
+def _replanned(plan: EvaluationPlan, problem: TripProblem) -> _Joined:
+    """A-ECMS re-planned every :data:`REPLAN_EVERY_M` on the predicted drive (module notes)."""
+    from simcore.co2 import trip_co2
+    from simcore.problem import engine_start_steps
+    from simcore.replan import charge_depletion_factor, plan_soc_reference, with_soc_reference
+    from simcore.strategies import get_strategy
+    from simcore.strategies._kernels import start_fuel_g
+
+    pred = plan.problem(plan.predicted)
+    d_pred = np.asarray(plan.predicted.distance_m, dtype=float)
+    cyc = problem.cycle
+    d = np.asarray(cyc.distance_m, dtype=float)
+    total, total_pred = float(d[-1]), float(d_pred[-1])
+    legs = max(1, int(round(total / REPLAN_EVERY_M)))
+    bounds = [int(np.searchsorted(d, total * i / legs)) for i in range(legs)] + [d.size - 1]
+    start_g = start_fuel_g(problem, None)
+    soc, guess = problem.soc_init, plan.dp_equivalence_factor
+    rate, kind, drag, low = [], [], [], 0
+    for leg in range(legs):
+        k0, k1 = bounds[leg], bounds[leg + 1]
+        if k1 <= k0:
+            continue
+        d_now_pred = float(d[k0]) * total_pred / total
+        kp = min(int(np.searchsorted(d_pred, d_now_pred)), d_pred.size - 2)
+        cd = charge_depletion_factor(pred, from_step=kp, soc_now=soc, guess=guess)
+        guess = cd.equivalence_factor
+        rest_pred = np.linspace(d_now_pred, total_pred, 200)
+        ref = plan_soc_reference(pred, rest_pred, cd, from_step=kp, distance_now_m=d_now_pred)
+        rest = DriveCycle(
+            "rest", cyc.time_s[k0:] - cyc.time_s[k0], cyc.speed_mps[k0:], cyc.grade[k0:]
+        )
+        prr = TripProblem.create(rest, problem.vehicle, **{**plan.problem_kwargs, "soc_init": soc})
+        scale = prr.trip_distance_m / max(total_pred - d_now_pred, 1e-9)
+        res = get_strategy("aecms", equivalence_factor=cd.equivalence_factor).solve(
+            with_soc_reference(prr, (rest_pred - d_now_pred) * scale, ref)
+        )
+        n = k1 - k0
+        rate.append(res.steps["fuel_rate_g_s"][:n])
+        kind.append(res.steps["kind"][:n])
+        drag.append(res.steps["engine_drag_w"][:n] > 0.0)
+        low += int(np.count_nonzero(res.soc[1 : n + 1] < problem.soc_min - 1e-9))
+        soc = float(res.soc[n])
+    fuel_rate = np.concatenate(rate)
+    starts = int(
+        np.count_nonzero(engine_start_steps(fuel_rate, np.concatenate(kind), np.concatenate(drag)))
+    )
+    fuel = float(np.sum(fuel_rate * problem.steps.dt_s)) + start_g * starts
+    co2 = trip_co2(
+        problem.vehicle,
+        fuel_g=fuel,
+        soc_initial=problem.soc_init,
+        soc_final=soc,
+        distance_m=problem.trip_distance_m,
+        grid_co2_g_per_kwh=problem.grid_co2_g_per_kwh,
+        co2_basis=problem.co2_basis,
+        charger_efficiency=problem.charger_efficiency,
+    )
+    return _Joined(co2=co2, soc_final=soc, engine_starts=starts, soc_floor_violation_steps=low)
 
 
 def speed_on_distance_grid(cycle: DriveCycle, grid_m: np.ndarray) -> np.ndarray:

@@ -21,6 +21,7 @@ def test_evaluate_json_has_the_issues_shape_and_the_bound_holds(capsys):
         "aecms_dp",
         "aecms_preview_dp",
         "ecms_dp_factor",
+        "aecms_replan",
     }
     h = r["hindsight_dp"]["co2_g_per_mi"]
     assert len(h) == 2 and len(r["speed_rmse_mps"]) == 2
