@@ -39,10 +39,11 @@ def main() -> int:
         region=T["region"], via=list(T["via"]), round_trips=T["round_trips"], strategies=["ev_cs"]
     )
     load0 = os.getloadavg()
-    # warm-up and baseline: one realization in this process (compiles the kernels)
+    # warm-up (loads the compiled kernels), then the baseline: one realization in this process
     t = time.perf_counter()
-    base = evaluate_trip(T["origin"], T["destination"], opts, realizations=1, seed=0, workers=0)
+    evaluate_trip(T["origin"], T["destination"], opts, realizations=1, seed=0, workers=0)
     first_s = time.perf_counter() - t
+    base = evaluate_trip(T["origin"], T["destination"], opts, realizations=1, seed=0, workers=0)
     base_real_s = base["timings_s"]["realizations_s"]
     t = time.perf_counter()
     res = evaluate_trip(
@@ -61,8 +62,11 @@ def main() -> int:
         f"N = {args.realizations}, {res['executor']}: {wall_s:.1f} s in all, "
         f"{real_s:.1f} s for the realizations ({per_s:.2f} s each, wall, on {args.workers} workers)",
         f"baseline (same run): one realization in this process {base_real_s:.2f} s "
-        f"(after the warm-up run, {first_s:.1f} s with the plan and the kernels' compilation)",
-        f"ratio per realization (pool / one in-process): {per_s / base_real_s:.2f}",
+        f"(warm; the warm-up run before it took {first_s:.1f} s with the route, the plan and "
+        "loading the kernels)",
+        f"ratio per realization (pool wall / one in-process): {per_s / base_real_s:.2f} "
+        f"(ideal on {args.workers} workers: {1 / args.workers:.2f}; the pool's workers start "
+        "cold and load the kernels themselves)",
         f"target 100 realizations <= 60 s: {'met' if real_s * 100 / args.realizations <= 60 else 'not met'}",
     ]
     print("\n".join(lines))
@@ -75,7 +79,8 @@ def main() -> int:
                 "",
                 f"{machine()}; {dt.datetime.now(dt.UTC):%Y-%m-%d %H:%M} UTC; load average "
                 f"{load0[0]:.1f} before, {load1[0]:.1f} after (2 cores shared by eight engineers).",
-                "Six strategies and the hindsight DP (converged, free end) per realization.",
+                "Seven strategies (the six of the issue and re-planning A-ECMS) and the hindsight DP "
+                "(converged, free end) per realization.",
                 "",
                 *[f"- {x}" for x in lines],
                 end,

@@ -18,7 +18,8 @@ Strategies (the keys of the result):
   taken from the prediction, not from the realized future: the predicted speed at the same
   time since departure (the plan's schedule; after the predicted arrival the preview stands).
 * ``ecms_dp_factor`` -- constant-factor ECMS (no penalty) at the DP plan's equivalence factor
-  (its co-state at the start, :func:`simcore.strategies.dp.costate_equivalence_factor`).
+  (its co-state at the start, :func:`simcore.strategies.dp.costate_equivalence_factor`; a
+  negative co-state, on a trip within the all-electric range, is clipped to 0).
 * ``aecms_replan`` -- the vehicle re-plans every :data:`REPLAN_EVERY_M` (4 km): from where it
   is (its distance along the route, matched to the predicted drive in proportion to the
   route's length) and its SOC, the cloud solves the charge-depletion factor of the rest of the
@@ -198,9 +199,10 @@ def _run(
     if name == "aecms_replan":
         return _replanned(plan, problem)
     if name == "ecms_dp_factor":
-        return get_strategy(
-            "ecms", equivalence_factor=plan.dp_equivalence_factor, penalty=False
-        ).solve(problem)
+        # a negative co-state (a trip within the all-electric range: battery energy is worth
+        # nothing at the margin) is clipped to 0, the ECMS factor's lower bound
+        s0 = max(0.0, plan.dp_equivalence_factor)
+        return get_strategy("ecms", equivalence_factor=s0, penalty=False).solve(problem)
     raise ValueError(
         f"unknown evaluated strategy {name!r}; known: {', '.join(EVALUATED_STRATEGIES)}"
     )
@@ -232,7 +234,7 @@ def _replanned(plan: EvaluationPlan, problem: TripProblem) -> _Joined:
     legs = max(1, int(round(total / REPLAN_EVERY_M)))
     bounds = [int(np.searchsorted(d, total * i / legs)) for i in range(legs)] + [d.size - 1]
     start_g = start_fuel_g(problem, None)
-    soc, guess = problem.soc_init, plan.dp_equivalence_factor
+    soc, guess = problem.soc_init, max(0.0, plan.dp_equivalence_factor)
     rate, kind, drag, low = [], [], [], 0
     for leg in range(legs):
         k0, k1 = bounds[leg], bounds[leg + 1]

@@ -45,6 +45,20 @@ def test_evaluate_without_variability_gives_the_plans_numbers(capsys):
     assert r["distance_m"] == [r["trip"]["predicted_distance_m"]]
 
 
+def test_evaluate_within_the_all_electric_range(capsys):
+    """From a full battery one round trip of 315 North (10 km) lies within the all-electric range: the DP plan's
+    co-state is negative there (it made the constant-factor ECMS refuse its factor, a 500),
+    the factor is clipped to 0, and the bound still holds."""
+    argv = ["evaluate", "--thesis-315", "--round-trips", "1"]
+    rc = main([*argv, "--realizations", "1", "--seed", "2", "--workers", "0", "--json"])
+    assert rc == 0
+    r = json.loads(capsys.readouterr().out)
+    h = r["hindsight_dp"]["co2_g_per_mi"][0]
+    assert r["plan"]["dp_equivalence_factor"] < 0.0
+    for name, s in r["strategies"].items():
+        assert h <= s["co2_g_per_mi"][0], name
+
+
 def test_evaluate_refuses_bad_counts_with_a_message(capsys):
     assert main(["evaluate", *TRIP, "--realizations", "0", "--workers", "0"]) == 2
     assert "realizations must be 1" in capsys.readouterr().err
