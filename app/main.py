@@ -238,6 +238,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     from app.routes import (
         catalogue,
         elevation,
+        evaluations,
         health,
         pages,
         places,
@@ -279,6 +280,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         )
     for module in (
         plans,
+        evaluations,
         simulations,
         routes,
         elevation,

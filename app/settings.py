@@ -131,6 +131,11 @@ class Settings(BaseSettings):
         ge=0,
         description="most plans one API key may have stored (only with api_keys); more answer 507 `plan-quota-full`; 0: no limit",
     )
+    max_evaluations_per_key: int = Field(
+        default=2,
+        ge=0,
+        description="most evaluations (POST /v1/evaluations) one API key may have queued or running at once (everyone's together without api_keys); more answer 429 `evaluation-limit`; 0: no limit",
+    )
     test_hold_file: Path | None = Field(
         default=None,
         description="tests only: while this file exists, plan workers pause after each progress report (lets a test hold a job running); never set in production",

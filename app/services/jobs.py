@@ -289,6 +289,16 @@ class JobRunner:
             self._beat.join(5)
 
     # ---- submissions -------------------------------------------------------------------
+    def track(self, job_id: str, attempt: int) -> None:
+        """Renew the lease of a job this server runs by other means (an evaluation's
+        coordinator thread, :func:`app.services.evaluation.run_job`) until :meth:`untrack`."""
+        with self._lock:
+            self._inflight[job_id] = attempt
+
+    def untrack(self, job_id: str) -> None:
+        with self._lock:
+            self._inflight.pop(job_id, None)
+
     def submit(self, fn, *args) -> Future:
         with self._lock:
             self.pending += 1
