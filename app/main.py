@@ -22,6 +22,7 @@ from starlette.concurrency import run_in_threadpool
 from app import problems
 from app.deps import Services
 from app.services.admission import Admission
+from app.services.evaluation import claim_jobs as claim_evaluations
 from app.services.jobs import JobRunner, warm_up
 from app.services.metrics import Metrics
 from app.settings import Settings, get_settings
@@ -177,6 +178,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         admission=Admission(),
     )
     services.runner.admission = services.admission  # claimed jobs hold admission slots too
+    services.runner.claimers.append(claim_evaluations)  # queued POST /v1/evaluations jobs
     metrics.gauge(
         "phev_jobs_pending",
         "Plans and simulations queued or running.",

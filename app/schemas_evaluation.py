@@ -79,6 +79,9 @@ class EvaluationJobOut(JobOut):
 
     kind: Literal["evaluation"] = "evaluation"
     realizations: int = Field(description="realized drives asked for")
+    links: dict[str, str] = Field(  # type: ignore[assignment]
+        description="`self` (this job) and `report` (the HTML page with the distribution plot)"
+    )
     seed: int
     result: dict[str, Any] | None = Field(
         None,

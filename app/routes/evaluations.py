@@ -104,7 +104,7 @@ async def create_evaluation(body: EvaluationRequest, svc: ServicesDep, api_key: 
 
     Limits: `realizations` 1 … 200; the trip's limits are the plans'; at most
     `PHEV_MAX_EVALUATIONS_PER_KEY` evaluations of one key queued or running (429)."""
-    from app.services.evaluation import start_job
+    from app.services.evaluation import counts_of, start_job
     from app.store.evaluations import count_unfinished_evaluations, create_evaluation_job
 
     s = svc.settings
@@ -130,14 +130,8 @@ async def create_evaluation(body: EvaluationRequest, svc: ServicesDep, api_key: 
 
         await run_in_threadpool(check_owner, svc.store, body.vehicle, api_key)
         options, trip = await run_in_threadpool(_preflight, body, s)
-        request = body.model_dump(mode="json")
-        counts = {
-            "realizations": body.realizations,
-            "seed": body.seed,
-            "variability_scale": body.variability_scale,
-            "hindsight": body.hindsight,
-            "most": MAX_API_REALIZATIONS,
-        }
+        request = body.model_dump(mode="json", exclude={"strategies", "eco_velocity"})
+        counts = counts_of(body, MAX_API_REALIZATIONS)
         job_id = new_id()
         await run_in_threadpool(
             lambda: create_evaluation_job(

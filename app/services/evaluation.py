@@ -374,3 +374,58 @@ def start_job(runner: Any, store: Any, *args: Any, **kw: Any) -> Any:
     )
     th.start()
     return th
+
+
+def job_arguments(request: dict[str, Any]) -> tuple[dict[str, Any], dict[str, Any]]:
+    """The plan options and the counts of a stored evaluation request (a claimed job)."""
+    from app.schemas_evaluation import MAX_API_REALIZATIONS, EvaluationRequest
+
+    body = EvaluationRequest.model_validate(request)
+    return body.plan_request().options_dict(), counts_of(body, MAX_API_REALIZATIONS)
+
+
+def counts_of(body: Any, most: int) -> dict[str, Any]:
+    """The keywords of :func:`prepare` an evaluation request gives, beside the trip."""
+    return {
+        "realizations": body.realizations,
+        "seed": body.seed,
+        "variability_scale": body.variability_scale,
+        "hindsight": body.hindsight,
+        "most": most,
+    }
+
+
+def claim_jobs(runner: Any) -> int:
+    """Take one queued evaluation job (any replica's: a server that stopped with it running
+    returned it to the queue) when a worker and an admission slot are free; the runner's
+    heartbeat calls it after claiming plans. Returns the jobs started (0 or 1)."""
+    from app.services.jobs import _problem_dict
+
+    if not runner.ready or runner.stopping or runner.workers - runner.pending <= 0:
+        return 0
+    slots = runner._take_slots(1)
+    if not slots:
+        return 0
+    slot = slots[0]
+    try:
+        claimed = runner.store.claim_jobs(
+            runner.instance, 1, runner.settings.job_lease_s, kind="evaluation"
+        )
+    except BaseException:
+        slot.release()
+        raise
+    if not claimed:
+        slot.release()
+        return 0
+    job_id, doc, attempt = claimed[0]
+    request = (doc or {}).get("request") or {}
+    try:
+        options, counts = job_arguments(request)
+    except Exception as exc:  # noqa: BLE001 -- e.g. a request from an older release
+        slot.release()
+        runner.store.fail_job(job_id, _problem_dict(exc), attempt)
+        return 0
+    start_job(
+        runner, runner.store, job_id, request, options, counts, attempt, None, done=slot.release
+    )
+    return 1

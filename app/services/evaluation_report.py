@@ -12,6 +12,17 @@ import numpy as np
 from app.services.charts import COLORS, _figure, render
 
 SIZES = ("wide", "narrow")
+
+#: What each evaluated strategy is handed (simcore/evaluation.py's module notes, shortened).
+STRATEGY_KEY = {
+    "ev_cs": "all-electric to the floor, then charge-sustaining; needs no plan",
+    "aecms_linear": "A-ECMS on eq. 4.6, the SOC falling linearly with distance to the floor",
+    "aecms_energy": "A-ECMS on the predicted drive's energy reference, by distance",
+    "aecms_dp": "A-ECMS on the DP plan's SOC path on the predicted drive, by distance",
+    "aecms_preview_dp": "60 s preview A-ECMS on the DP path, its preview from the prediction",
+    "ecms_dp_factor": "constant-factor ECMS at the DP plan's equivalence factor",
+    "aecms_replan": "A-ECMS re-planned every 4 km from the vehicle's distance and SOC",
+}
 FIGSIZE = {"wide": (10.0, 4.6), "narrow": (4.9, 6.2)}
 
 
@@ -72,6 +83,10 @@ def distribution_chart(result: dict[str, Any], size: str):
     return fig
 
 
+def _percent(x: float | None) -> float | None:
+    return None if x is None else 100.0 * x
+
+
 def page_context(job: dict[str, Any]) -> dict[str, Any]:
     result = job.get("result")
     ctx: dict[str, Any] = {
@@ -90,11 +105,12 @@ def page_context(job: dict[str, Any]) -> dict[str, Any]:
             ctx["rows"].append(
                 {
                     "name": name,
+                    "key": STRATEGY_KEY.get(name, ""),
                     "plan": (s.get("plan") or {}).get("co2_g_per_mi"),
                     "co2": st["co2_g_per_mi"],
                     "soc_end": st["soc_end"]["mean"],
                     "regret": (st.get("regret_g_per_mi") or {}).get("mean"),
-                    "regret_share": (st.get("regret_share") or {}).get("mean"),
+                    "regret_percent": _percent((st.get("regret_share") or {}).get("mean")),
                 }
             )
         ctx["hindsight"] = h

@@ -254,6 +254,8 @@ class JobRunner:
         self.admission: Any = None
         self.ready = False
         self.stopping = False  # set by shutdown(): work ending now was interrupted, not crashed
+        #: claim queued jobs of other kinds, ``fn(runner) -> jobs started`` (each heartbeat)
+        self.claimers: list[Any] = []
         self.counts = {"claimed": 0, "requeued": 0, "interrupted": 0, "crashed": 0, "purged": 0}
 
     @property
@@ -428,6 +430,8 @@ class JobRunner:
         self.store.renew_leases(self.instance, s.job_lease_s, ids)
         self.recover()
         self.claim()
+        for claim in self.claimers:  # jobs of other kinds (evaluations)
+            self.counts["claimed"] += claim(self)
         self.retain()
 
     def retain(self) -> None:

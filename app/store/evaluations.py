@@ -29,11 +29,12 @@ def create_evaluation_job(
     job_id: str,
     request: dict[str, Any],
     *,
-    owner: str,
+    owner: str | None,
     lease_s: float,
     api_key_id: str | None,
 ) -> None:
-    """A new evaluation job, claimed by ``owner`` (attempt 1)."""
+    """A new evaluation job, claimed by ``owner`` (attempt 1), or queued for any server
+    (``owner=None``: :func:`app.services.evaluation.claim_jobs` takes it)."""
     store.create_job(
         job_id,
         KIND,

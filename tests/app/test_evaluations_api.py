@@ -192,3 +192,51 @@ def test_the_operation_is_documented_with_an_example(client):
     assert schema["properties"]["realizations"]["maximum"] == 200
     assert schema["examples"][0]["realizations"] >= 1
     assert "/v1/evaluations/{evaluation_id}" in spec["paths"]
+
+
+def test_a_queued_evaluation_is_claimed_by_the_heartbeat(client):
+    """A job a stopped server returned to the queue (here: one written queued, no owner) is
+    taken by the next heartbeat and completes with the numbers of a direct run."""
+    from app.store import new_id
+    from app.store.evaluations import create_evaluation_job
+
+    body = BODY | {"realizations": 1, "seed": 11}
+    request = {**body, "region": "columbus"}
+    job_id = new_id()
+    store = client.app.state.services.store
+    create_evaluation_job(store, job_id, request, owner=None, lease_s=30.0, api_key_id=None)
+    assert client.get(f"/v1/evaluations/{job_id}").json()["status"] == "queued"
+    done = wait_done(client, f"/v1/evaluations/{job_id}")
+    assert done["status"] == "succeeded", done["error"]
+    ref = direct(body)
+    for name, s in ref["strategies"].items():
+        assert done["result"]["strategies"][name]["co2_g_per_mi"] == s["co2_g_per_mi"], name
+
+
+def test_an_evaluation_through_a_real_server(tmp_path):
+    """The same job through `phev-planner serve` (uvicorn, worker processes): 202, poll, the
+    direct numbers; the report page holds the plot."""
+    import httpx
+
+    from tests.app.conftest import LiveServer
+
+    body = BODY | {"realizations": 1, "seed": 7}
+    server = LiveServer(tmp_path / "plans.sqlite", PHEV_WARMUP="false").start(timeout_s=180)
+    try:
+        with httpx.Client(base_url=server.url, timeout=60) as c:
+            r = c.post("/v1/evaluations", json=body)
+            assert r.status_code == 202, r.text
+            done = wait_done(c, r.headers["Location"])
+            assert done["status"] == "succeeded", done["error"]
+            assert done["links"] == {
+                "self": r.headers["Location"],
+                "report": f"/evaluations/{done['id']}",
+            }
+            page = c.get(done["links"]["report"])
+            assert page.status_code == 200 and page.text.count("<svg") == 2
+    finally:
+        server.stop()
+    ref = direct(body)
+    for name, s in ref["strategies"].items():
+        assert done["result"]["strategies"][name]["co2_g_per_mi"] == s["co2_g_per_mi"], name
+    assert done["result"]["hindsight_dp"]["co2_g_per_mi"] == ref["hindsight_dp"]["co2_g_per_mi"]
