@@ -23,6 +23,16 @@ EXAMPLE: dict[str, Any] = {
 }
 
 
+NOT_TAKEN = ("strategies", "eco_velocity")  # PlanRequest's fields an evaluation refuses
+
+
+def _schema_extra(schema: dict[str, Any]) -> None:
+    """The example, and the schema without the fields the validator refuses."""
+    for name in NOT_TAKEN:
+        schema.get("properties", {}).pop(name, None)
+    schema["examples"] = [EXAMPLE]
+
+
 class EvaluationRequest(PlanRequest):
     """A trip (the fields of ``POST /v1/plans``) and how many realized drives of it to draw.
 
@@ -31,7 +41,7 @@ class EvaluationRequest(PlanRequest):
     factor as a constant-factor ECMS, re-planning every 4 km) and the DP in hindsight, so
     ``strategies`` and ``eco_velocity`` are not taken."""
 
-    model_config = ConfigDict(extra="forbid", json_schema_extra={"examples": [EXAMPLE]})
+    model_config = ConfigDict(extra="forbid", json_schema_extra=_schema_extra)
 
     realizations: SInt = Field(
         20,

@@ -18,7 +18,12 @@ from app.deps import ApiKeyDep, ServicesDep
 from app.problems import ApiProblem
 from app.routes import ERRORS
 from app.routes.plans import choose_region, iso, overloaded
-from app.schemas_evaluation import MAX_API_REALIZATIONS, EvaluationJobOut, EvaluationRequest
+from app.schemas_evaluation import (
+    MAX_API_REALIZATIONS,
+    NOT_TAKEN,
+    EvaluationJobOut,
+    EvaluationRequest,
+)
 from app.store import new_id
 
 router = APIRouter(responses={k: ERRORS[k] for k in (400, 404, 413, 422, 500, 503)})
@@ -130,7 +135,7 @@ async def create_evaluation(body: EvaluationRequest, svc: ServicesDep, api_key: 
 
         await run_in_threadpool(check_owner, svc.store, body.vehicle, api_key)
         options, trip = await run_in_threadpool(_preflight, body, s)
-        request = body.model_dump(mode="json", exclude={"strategies", "eco_velocity"})
+        request = body.model_dump(mode="json", exclude=set(NOT_TAKEN))
         counts = counts_of(body, MAX_API_REALIZATIONS)
         job_id = new_id()
         await run_in_threadpool(

@@ -191,6 +191,9 @@ def test_the_operation_is_documented_with_an_example(client):
     schema = spec["components"]["schemas"][ref]
     assert schema["properties"]["realizations"]["maximum"] == 200
     assert schema["examples"][0]["realizations"] >= 1
+    # the trip fields of a plan, but not the ones an evaluation refuses
+    assert {"origin", "destination", "via", "round_trips", "soc_init"} <= set(schema["properties"])
+    assert not {"strategies", "eco_velocity"} & set(schema["properties"])
     assert "/v1/evaluations/{evaluation_id}" in spec["paths"]
 
 
