@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from fastapi import APIRouter, Request
+from fastapi import APIRouter, Request, Response
 from fastapi.responses import HTMLResponse, JSONResponse
 from starlette.concurrency import run_in_threadpool
 
@@ -26,7 +26,7 @@ from app.schemas_evaluation import (
 )
 from app.store import new_id
 
-router = APIRouter(responses={k: ERRORS[k] for k in (400, 404, 413, 422, 500, 503)})
+router = APIRouter(responses={k: ERRORS[k] for k in (400, 404, 413, 422, 500, 503, 507)})
 
 TOO_MANY = {
     "description": "Too many evaluations of this API key queued or running "
@@ -108,9 +108,14 @@ async def create_evaluation(body: EvaluationRequest, svc: ServicesDep, api_key: 
     `phev-planner evaluate --json` prints for the same trip and seed.
 
     Limits: `realizations` 1 … 200; the trip's limits are the plans'; at most
-    `PHEV_MAX_EVALUATIONS_PER_KEY` evaluations of one key queued or running (429)."""
+    `PHEV_MAX_EVALUATIONS_PER_KEY` evaluations of one key queued or running (429), and with
+    API keys at most `PHEV_MAX_PLANS_PER_KEY` stored (507)."""
     from app.services.evaluation import counts_of, start_job
-    from app.store.evaluations import count_unfinished_evaluations, create_evaluation_job
+    from app.store.evaluations import (
+        count_evaluations,
+        count_unfinished_evaluations,
+        create_evaluation_job,
+    )
 
     s = svc.settings
     slot = svc.admission.try_acquire(s.max_pending)  # before the first await
@@ -128,6 +133,17 @@ async def create_evaluation(body: EvaluationRequest, svc: ServicesDep, api_key: 
                     f"allowed (PHEV_MAX_EVALUATIONS_PER_KEY {s.max_evaluations_per_key}); "
                     "wait for one to finish (GET /v1/evaluations/{id})",
                     headers={"Retry-After": "10"},
+                )
+        if api_key is not None and s.max_plans_per_key > 0:
+            stored = await run_in_threadpool(count_evaluations, svc.store, api_key)
+            if stored >= s.max_plans_per_key:
+                raise ApiProblem(
+                    507,
+                    "evaluation-quota-full",
+                    "Too many stored evaluations",
+                    f"this API key has {stored} evaluations stored, the most allowed "
+                    f"(PHEV_MAX_PLANS_PER_KEY {s.max_plans_per_key}); delete some first "
+                    "(DELETE /v1/evaluations/{id}) or wait for old ones to expire",
                 )
         if "region" not in body.model_fields_set:
             body = await run_in_threadpool(choose_region, body)  # type: ignore[arg-type]
@@ -174,6 +190,30 @@ async def get_evaluation(evaluation_id: str, svc: ServicesDep, api_key: ApiKeyDe
     `done`), `progress` [0, 1]; `result` once succeeded, `error` (a problem) once failed."""
     job = await _load(svc, evaluation_id, api_key)
     return EvaluationJobOut.model_validate(evaluation_out(job))
+
+
+@router.delete(
+    "/v1/evaluations/{evaluation_id}",
+    tags=["evaluations"],
+    status_code=204,
+    summary="Delete a finished evaluation",
+    operation_id="delete_evaluation",
+    responses={409: ERRORS[409]},
+)
+async def delete_evaluation(evaluation_id: str, svc: ServicesDep, api_key: ApiKeyDep):
+    """`204`; `409 job-unfinished` while it is queued or running; `404` for an unknown id.
+    Finished evaluations also go by themselves after `PHEV_PLAN_RETENTION_DAYS`."""
+    from app.store.evaluations import delete_evaluation_job
+
+    job = await _load(svc, evaluation_id, api_key)
+    if not await run_in_threadpool(delete_evaluation_job, svc.store, evaluation_id, api_key):
+        raise ApiProblem(
+            409,
+            "job-unfinished",
+            "Evaluation still running",
+            f"evaluation {evaluation_id!r} is {job['status']}; delete it once it has finished",
+        )
+    return Response(status_code=204)
 
 
 @router.get("/evaluations/{evaluation_id}", response_class=HTMLResponse, include_in_schema=False)

@@ -16,7 +16,7 @@ import json
 import time
 from typing import Any
 
-from sqlalchemy import and_, func, select, update
+from sqlalchemy import and_, delete, func, select, update
 
 from app.store.tables import jobs
 
@@ -93,3 +93,22 @@ def count_unfinished_evaluations(store: Any, api_key_id: str | None) -> int:
         cond = and_(cond, jobs.c.api_key_id == api_key_id)
     with store._tx() as db:
         return int(db.execute(select(func.count()).select_from(jobs).where(cond)).scalar_one())
+
+
+def count_evaluations(store: Any, api_key_id: str | None) -> int:
+    """Evaluation jobs of every status (of one key; of everyone with ``None``)."""
+    cond = jobs.c.kind == KIND
+    if api_key_id is not None:
+        cond = and_(cond, jobs.c.api_key_id == api_key_id)
+    with store._tx() as db:
+        return int(db.execute(select(func.count()).select_from(jobs).where(cond)).scalar_one())
+
+
+def delete_evaluation_job(store: Any, job_id: str, api_key_id: str | None = None) -> bool:
+    """Delete a finished evaluation job (with ``api_key_id`` only that key's); False if there
+    is no such finished job (the caller tells an unfinished one from an unknown id)."""
+    cond = and_(jobs.c.id == job_id, jobs.c.kind == KIND, jobs.c.status.notin_(UNFINISHED))
+    if api_key_id is not None:
+        cond = and_(cond, jobs.c.api_key_id == api_key_id)
+    with store._tx() as db:
+        return db.execute(delete(jobs).where(cond)).rowcount > 0

@@ -102,6 +102,10 @@ def test_a_small_evaluation_completes_with_the_issues_shape_and_the_direct_numbe
     assert "PHEV_MAX_EVALUATIONS_PER_KEY" in second.json()["detail"]
     assert second.headers["Retry-After"]
 
+    # not deleted while it runs (its coordinator would write it back)
+    busy = client.delete(r.headers["Location"])
+    assert busy.status_code == 409, busy.text
+    assert busy.json()["type"].endswith("job-unfinished")
     done = wait_done(client, r.headers["Location"])
     assert done["status"] == "succeeded", done["error"]
     assert done["progress"] == 1.0 and done["stage"] == "done"
@@ -138,6 +142,11 @@ def test_a_small_evaluation_completes_with_the_issues_shape_and_the_direct_numbe
     assert page.text.count("<svg") == 2 and "hindsight DP" in page.text
     for name in res["strategies"]:
         assert f'<th scope="row">{name}</th>' in page.text
+
+    # deleted once finished: then unknown
+    assert client.delete(r.headers["Location"]).status_code == 204
+    assert client.get(r.headers["Location"]).status_code == 404
+    assert client.delete(r.headers["Location"]).status_code == 404
 
 
 @pytest.mark.parametrize(
@@ -243,3 +252,30 @@ def test_an_evaluation_through_a_real_server(tmp_path):
     for name, s in ref["strategies"].items():
         assert done["result"]["strategies"][name]["co2_g_per_mi"] == s["co2_g_per_mi"], name
     assert done["result"]["hindsight_dp"]["co2_g_per_mi"] == ref["hindsight_dp"]["co2_g_per_mi"]
+
+
+def test_the_store_counts_and_reads_evaluations_per_key(tmp_path):
+    """With API keys a key counts and reads only its own evaluations (the 429 and 507 limits
+    are per key); a plan job is never an evaluation."""
+    from app.store import Store
+    from app.store.evaluations import (
+        count_evaluations,
+        count_unfinished_evaluations,
+        create_evaluation_job,
+        finish_evaluation_job,
+        get_evaluation_job,
+    )
+
+    store = Store(tmp_path / "s.sqlite")
+    for jid, key in (("a1", "alice"), ("a2", "alice"), ("b1", "bob")):
+        create_evaluation_job(store, jid, {"seed": 1}, owner="me", lease_s=30, api_key_id=key)
+    store.create_job("p1", "plan", {"x": 1}, owner="me", api_key_id="alice")
+    assert finish_evaluation_job(store, "a1", {"seed": 1}, {"realizations": 1}, attempt=1)
+    assert not finish_evaluation_job(store, "p1", {}, {}, attempt=1)  # not an evaluation
+    assert count_unfinished_evaluations(store, "alice") == 1
+    assert count_evaluations(store, "alice") == 2 and count_evaluations(store, None) == 3
+    assert get_evaluation_job(store, "a1", "bob") is None
+    assert get_evaluation_job(store, "p1", "alice") is None
+    a1 = get_evaluation_job(store, "a1", "alice")
+    assert a1 is not None and a1["status"] == "succeeded"
+    assert a1["request"] == {"seed": 1} and a1["result"] == {"realizations": 1}
