@@ -85,6 +85,7 @@ COMMAND_MODULES = [
     "regions",
     "places",
     "replan",
+    "evaluate",
     "reproduce",
     "sweep",
     "batch",

@@ -23,6 +23,7 @@ from starlette.concurrency import run_in_threadpool
 from app import problems
 from app.deps import Services
 from app.services.admission import Admission
+from app.services.evaluation import claim_jobs as claim_evaluations
 from app.services.jobs import JobRunner, warm_up
 from app.services.metrics import Metrics
 from app.settings import Settings, get_settings
@@ -190,6 +191,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         admission=Admission(),
     )
     services.runner.admission = services.admission  # claimed jobs hold admission slots too
+    services.runner.claimers.append(claim_evaluations)  # queued POST /v1/evaluations jobs
     metrics.gauge(
         "phev_jobs_pending",
         "Plans and simulations queued or running.",
@@ -252,6 +254,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         batches,
         catalogue,
         elevation,
+        evaluations,
         health,
         pages,
         places,
@@ -294,6 +297,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     for module in (
         plans,
         batches,
+        evaluations,
         simulations,
         routes,
         elevation,

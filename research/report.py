@@ -65,11 +65,20 @@ def _eco(inp: ReportInputs) -> str | None:
     return eco_section(inp.an["eco"])
 
 
+def _robustness(inp: ReportInputs) -> str | None:
+    if not inp.an.get("robustness"):
+        return None
+    from research.robustness import robustness_section
+
+    return robustness_section(inp.an["robustness"])
+
+
 #: The sections after "Beyond the thesis", in order: each returns its Markdown (ending in a
 #: blank line), or None to leave itself out. A new section is one line here.
 SECTIONS: list[Callable[[ReportInputs], str | None]] = [
     _bases,
     _eco,
+    _robustness,  # issue #24: robustness to prediction error (research/robustness.py)
 ]
 
 

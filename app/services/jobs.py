@@ -262,6 +262,8 @@ class JobRunner:
         self.admission: Any = None
         self.ready = False
         self.stopping = False  # set by shutdown(): work ending now was interrupted, not crashed
+        #: claim queued jobs of other kinds, ``fn(runner) -> jobs started`` (each heartbeat)
+        self.claimers: list[Any] = []
         self.counts = {
             "claimed": 0,
             "requeued": 0,
@@ -304,6 +306,16 @@ class JobRunner:
             self._beat.join(5)
 
     # ---- submissions -------------------------------------------------------------------
+    def track(self, job_id: str, attempt: int) -> None:
+        """Renew the lease of a job this server runs by other means (an evaluation's
+        coordinator thread, :func:`app.services.evaluation.run_job`) until :meth:`untrack`."""
+        with self._lock:
+            self._inflight[job_id] = attempt
+
+    def untrack(self, job_id: str) -> None:
+        with self._lock:
+            self._inflight.pop(job_id, None)
+
     def submit(self, fn: Callable[..., Any], *args: Any) -> Future:
         with self._lock:
             self.pending += 1
@@ -433,6 +445,8 @@ class JobRunner:
         self.store.renew_leases(self.instance, s.job_lease_s, ids)
         self.recover()
         self.claim()
+        for claim in self.claimers:  # jobs of other kinds (evaluations)
+            self.counts["claimed"] += claim(self)
         self.retain()
 
     def retain(self) -> None:
