@@ -8,8 +8,10 @@ vehicle would, with only what the plan handed it, and the DP in hindsight on tha
 Strategies (the keys of the result):
 
 * ``ev_cs`` -- the rule-based baseline; needs no plan.
-* ``aecms_linear`` -- A-ECMS (thesis eq. 4.7) on eq. 4.6, linear in distance to the floor over
-  the route's length (the vehicle knows the route).
+* ``aecms_linear`` -- A-ECMS on eq. 4.6, linear in distance to the floor over the route's
+  length (the vehicle knows the route). Every A-ECMS here runs the strategy's default
+  feedback law (since #23 item 3: proportional, kp 40), so the references are compared under
+  one law; ``reproduce``'s thesis studies keep eq. 4.7 at kp 2.
 * ``aecms_energy`` -- A-ECMS on the ``energy`` reference of the *predicted* drive
   (:mod:`simcore.strategies._reference`), handed by distance.
 * ``aecms_dp`` -- A-ECMS on the DP plan's SOC path on the predicted drive, handed by distance

@@ -43,6 +43,7 @@ SEMANTIC_TYPES = {
 VALUE_ERRORS = {
     "/v1/vehicles": ("",),
     "/v1/plans": ("SOC bounds",),
+    "/v1/evaluations": ("SOC bounds",),  # the trip fields of a plan
     # soc_min < soc_init <= soc_max, the vehicle's window; a profile's arrays of one length
     # and the `strategies` query of a CSV body, a comma-separated list: no pattern says "unique"
     "/v1/simulations": ("SOC bounds", "must have the same length", "each strategy at most once"),

@@ -92,7 +92,7 @@ def test_bad_rows_are_errors_and_the_rest_equal_single_plans(client, finished):
     # the job's links lead to the batch and its rows (a plan's links would answer 404)
     for name in ("batch", "results"):
         assert client.get(job["links"][name]).status_code == 200, name
-    assert "plan" not in job["links"]
+    assert job["links"].get("plan") is None
     rows = all_rows(client, finished["id"], limit=2)  # three pages
     assert [r["index"] for r in rows] == list(range(len(TRIPS)))
     assert [r["trip_id"] for r in rows] == [t["trip_id"] for t in TRIPS]

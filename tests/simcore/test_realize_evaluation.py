@@ -76,7 +76,7 @@ def test_plan_numbers_are_the_strategies_own(plan, plan_run, predicted, vehicle)
     A-ECMS ends where the DP plan does (it follows the plan's own path)."""
     direct = {
         "ev_cs": simulate(predicted, vehicle, "ev_cs", **KW),
-        "aecms_linear": simulate(predicted, vehicle, "aecms", **KW),
+        "aecms_linear": simulate(predicted, vehicle, "aecms", soc_reference="linear", **KW),
         "ecms_dp_factor": simulate(
             predicted,
             vehicle,
