@@ -8,6 +8,7 @@ ISO 8601 in UTC; every plan and job carries ``links`` to itself and its related 
 
 from __future__ import annotations
 
+from concurrent.futures import Future
 from functools import partial
 from typing import Annotated, Any, Literal
 from urllib.parse import urlencode
@@ -96,10 +97,10 @@ def job_out(job: dict[str, Any]) -> dict[str, Any]:
     }
 
 
-def _record(svc: Services, fut) -> None:
+def _record(svc: Services, fut: Future[Any]) -> None:
     """Metrics of a finished plan computation (sync or job); the runner records crashes in the store."""
 
-    def done(f) -> None:
+    def done(f: Future[Any]) -> None:
         if f.cancelled():
             return
         if f.exception() is not None:
@@ -180,7 +181,7 @@ async def create_plan(
     prefer: Annotated[
         str | None, Header(description="`respond-async` to always get a job (202)", max_length=200)
     ] = None,
-):
+) -> Any:
     """Route -> road grade -> predicted velocity -> each strategy -> CO2, stored under a new id.
 
     Small plans answer at once (201, the Plan). A plan whose DP grid is larger than
@@ -328,7 +329,7 @@ async def list_plans(
     region: Annotated[
         str | None, Query(max_length=100, description="only plans of this region")
     ] = None,
-):
+) -> Any:
     """One page of plans, newest first, with `links.next` (and `next_cursor`) while more remain.
     Keyset paging: a plan stored while you page never shifts or repeats a page."""
     before = parse_cursor(cursor) if cursor else None
@@ -392,7 +393,7 @@ async def get_plan(
             description="`csv`: the results table, as with `Accept: text/csv` (for links in a browser)"
         ),
     ] = None,
-):
+) -> Any:
     """The plan as stored (the same as the POST answered). `ETag` and `Cache-Control` are set
     (plans never change); `If-None-Match` with the tag answers 304. `Accept: text/csv` (or
     `?format=csv`) gives the results table as CSV instead: one row per strategy."""
@@ -450,7 +451,9 @@ async def delete_plan(plan_id: str, svc: ServicesDep, api_key: ApiKeyDep) -> Res
         304: {"description": "Not modified (`If-None-Match` matched the `ETag`)"},
     },
 )
-async def get_plan_route(plan_id: str, svc: ServicesDep, request: Request, api_key: ApiKeyDep):
+async def get_plan_route(
+    plan_id: str, svc: ServicesDep, request: Request, api_key: ApiKeyDep
+) -> Any:
     _, plan = await load_plan(svc, plan_id, api_key)
     tag = http_cache.etag("route", plan_id)
     if http_cache.matches(request, tag):
@@ -488,7 +491,7 @@ async def get_plan_trace(
             description="one of the plan's strategies, or `eco` for the eco velocity at 1 Hz",
         ),
     ],
-):
+) -> Response:
     """Per step `k` (reported at its start): `time_s`, `distance_m`, `speed_mps`, `grade`,
     `soc`, `engine_power_w`, `motor_power_w`, `battery_power_w` (> 0 discharging),
     `brake_power_w` (friction braking), `fuel_rate_g_s`. With `strategy=eco` (a plan with an
@@ -552,7 +555,7 @@ Detail = Annotated[
 ]
 
 
-def _context(svc: Services, plan_id: str, created: float, plan: dict[str, Any] | None):
+def _context(svc: Services, plan_id: str, created: float, plan: dict[str, Any] | None) -> Any:
     """The plan's re-planning context: this worker's cached one, or built from the stored plan."""
     from app.services.replan import cached_context, plan_context
 
@@ -584,7 +587,7 @@ def _replan(
     plan: dict[str, Any] | None,
     body: ProgressRequest,
     detail: str,
-):
+) -> Any:
     from app.services.replan import ProgressError, progress
     from app.store.revisions_compact import compact_revision, purge_revisions
 
@@ -631,6 +634,7 @@ def _replan(
     "/plans/{plan_id}/progress",
     tags=["plans"],
     status_code=201,
+    response_model=None,  # the revision's documented shape is in `responses`
     summary="Report the vehicle's position, SOC and time; get the plan for the rest of the trip",
 )
 async def post_progress(
@@ -639,7 +643,7 @@ async def post_progress(
     svc: ServicesDep,
     api_key: ApiKeyDep,
     detail: Detail = "compact",
-):
+) -> Any:
     """The rest of the route from the snapped position (re-routed when off the route), the SOC
     reference from the current SOC to the floor (thesis eq. 4.6), the equivalence factor of the
     charge-depletion plan for the rest, and the eco velocity ahead; stored as the plan's next
@@ -656,7 +660,9 @@ async def post_progress(
     return JSONResponse(out, status_code=201, headers={"Location": out["links"]["self"]})
 
 
-def _expanded(svc: Services, plan_id: str, created: float, revs: list[dict[str, Any]]):
+def _expanded(
+    svc: Services, plan_id: str, created: float, revs: list[dict[str, Any]]
+) -> list[dict[str, Any]]:
     from app.store.revisions_compact import expand_revision, is_compact
 
     if not any(is_compact(r) for r in revs):
@@ -666,11 +672,14 @@ def _expanded(svc: Services, plan_id: str, created: float, revs: list[dict[str, 
 
 
 @router.get(
-    "/plans/{plan_id}/revisions", tags=["plans"], summary="Every re-plan of a plan, oldest first"
+    "/plans/{plan_id}/revisions",
+    tags=["plans"],
+    summary="Every re-plan of a plan, oldest first",
+    response_model=None,
 )
 async def get_revisions(
     plan_id: str, svc: ServicesDep, api_key: ApiKeyDep, detail: Detail = "compact"
-):
+) -> Any:
     """The plan's stored revisions (those retention keeps: docs/DEPLOY.md "Revisions")."""
     created, _ = await load_plan(svc, plan_id, api_key)
     revs = await run_in_threadpool(svc.store.list_revisions, plan_id)
@@ -680,7 +689,10 @@ async def get_revisions(
 
 
 @router.get(
-    "/plans/{plan_id}/revisions/{revision}", tags=["plans"], summary="One re-plan of a plan"
+    "/plans/{plan_id}/revisions/{revision}",
+    tags=["plans"],
+    summary="One re-plan of a plan",
+    response_model=None,
 )
 async def get_revision(
     plan_id: str,
@@ -688,7 +700,7 @@ async def get_revision(
     svc: ServicesDep,
     api_key: ApiKeyDep,
     detail: Detail = "compact",
-):
+) -> Any:
     from app.store.revisions_compact import count_revisions
     from app.store.revisions_compact import get_revision as read_revision
 
@@ -716,7 +728,7 @@ async def get_revision(
     operation_id="get_job",
     responses={200: {"description": "The job", "links": JOB_LINKS}},
 )
-async def get_job(job_id: str, svc: ServicesDep, api_key: ApiKeyDep):
+async def get_job(job_id: str, svc: ServicesDep, api_key: ApiKeyDep) -> Any:
     """`queued` -> `running` (with `stage` and `progress`) -> `succeeded` (links the plan) or
     `failed` (with the problem). A job unfinished when the server stopped reads `failed`."""
     job = await run_in_threadpool(svc.store.get_job, job_id, api_key)

@@ -7,8 +7,12 @@ velocity helpers, cached per process.
 from __future__ import annotations
 
 import functools
+from typing import TYPE_CHECKING
 
 from app.errors import UserError
+
+if TYPE_CHECKING:
+    from simcore.cycles import DriveCycle
 
 #: Named routes: (region, [origin, via..., destination]) as (lat_deg, lon_deg).
 NAMED_ROUTES: dict[str, tuple[str, list[tuple[float, float]]]] = {}
@@ -50,7 +54,7 @@ def parse_route(name: str) -> tuple[str, list[tuple[float, float]]]:
 
 
 @functools.lru_cache(maxsize=32)
-def resolve_route_cycle(name: str, use_grade: bool = True):
+def resolve_route_cycle(name: str, use_grade: bool = True) -> DriveCycle:
     """The one-way predicted-velocity :class:`DriveCycle` of a route (typical driver, no
     traffic randomness), grade from the region's DEM when ``use_grade`` (zero without a DEM).
     """

@@ -7,7 +7,7 @@ import sys
 import time
 from collections.abc import Iterable
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, TextIO
 
 from app.services.batch.output import varied_keys
 from app.services.batch.progress import Progress
@@ -31,7 +31,7 @@ def default_workers() -> int:
     )
 
 
-def local_cluster(n_workers: int | None = None):
+def local_cluster(n_workers: int | None = None) -> Any:
     """A loopback-only LocalCluster: ``n_workers`` single-threaded processes, no dashboard."""
     import warnings
 
@@ -144,7 +144,7 @@ def run_points(
     )
 
 
-def report_failures(result: BatchResult, stream=None) -> None:
+def report_failures(result: BatchResult, stream: TextIO | None = None) -> None:
     """One line per failed point on stderr: its varying parameters and the error."""
     stream = stream or sys.stderr
     if not result.failures:

@@ -10,14 +10,17 @@ from __future__ import annotations
 
 import traceback
 from collections.abc import Callable
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from app.services.batch.routes import resolve_route_cycle
+
+if TYPE_CHECKING:
+    from research.points import PointRunner
 
 _RUNNER = None
 
 
-def _runner():
+def _runner() -> PointRunner:
     global _RUNNER
     if _RUNNER is None:
         from research.points import PointRunner
