@@ -148,6 +148,7 @@ Thesis section 4.2 (500 W, ~40,000 SOC states), fig. 4.2; R. Bellman, Dynamic Pr
 from __future__ import annotations
 
 import math
+import re
 import time
 from typing import Any, Literal
 
@@ -160,6 +161,9 @@ from simcore.strategies._dp_kernels import INFEASIBLE, _backward, _forward, _soc
 from simcore.strategies._kernels import BIG, feasible_floor, start_fuel_g, terminal_cost_g
 from simcore.strategies._options import control_step_field, start_fuel_field
 from simcore.strategies.base import OptionsHolder, StrategyOptions, register
+
+#: ``terminal``'s values, stated in the schema: floor, free, or an SOC in [0, 1] as a decimal
+TERMINAL_PATTERN = r"^(floor|free|0(\.[0-9]+)?|1(\.0+)?|0?\.[0-9]+)$"
 
 # The numba kernels are in simcore/strategies/_dp_kernels.py (split for #22 item 5); the names
 # are re-exported here so that imports of simcore.strategies.dp keep working.
@@ -559,8 +563,10 @@ class DpOptions(StrategyOptions):
     terminal: str = Field(
         "floor",
         max_length=16,
+        pattern=TERMINAL_PATTERN,
         description="end of the trip: floor (end at soc_min within one grid step, the "
-        "charge-depletion plan), free (priced by the grid term), or a target SOC",
+        "charge-depletion plan), free (priced by the grid term), or a target SOC in [0, 1] "
+        "written as a decimal (0.3, .3, 1)",
     )
     objective: Literal["co2", "fuel"] = Field(
         "co2", description="what the DP minimises: total CO2 or fuel"
@@ -595,20 +601,18 @@ class DpOptions(StrategyOptions):
         "whole reachable set; auto: 0.02 above 4001 points, else 0)",
     )
 
-    @field_validator("terminal")
+    @field_validator("terminal", mode="before")
     @classmethod
-    def _terminal(cls, v: str) -> str:
-        if v in ("floor", "free"):
-            return v
-        try:
-            x = float(v)
-        except ValueError:
-            raise ValueError(
-                f"terminal must be floor, free or a SOC in [0, 1]; got {v!r}"
-            ) from None
-        if not (0.0 <= x <= 1.0):
-            raise ValueError(f"terminal SOC must be in [0, 1]; got {x}")
-        return str(x)
+    def _terminal(cls, v: object) -> object:
+        # the schema's pattern, checked here too so the message says what to write
+        if isinstance(v, str) and v not in ("floor", "free"):
+            if not re.fullmatch(TERMINAL_PATTERN, v):
+                raise ValueError(
+                    f"terminal must be floor, free or a SOC in [0, 1] as a decimal "
+                    f"(e.g. 0.3); got {v!r}"
+                )
+            return str(float(v))
+        return v
 
 
 @register

@@ -56,11 +56,10 @@ SEMANTIC_FIELDS = {
 }
 
 
-#: Open gaps: refusals the schema could state but does not yet, each with its reason. The DP's
-#: ``terminal`` option (floor, free or a SOC in [0, 1]) is a free string in
-#: simcore/strategies/dp.py, which was being split when this list was made; a pattern there
-#: (and the validator reading exactly it) closes it.
-KNOWN_GAPS = {("invalid-option", "terminal: ")}
+#: Open gaps: refusals the schema could state but does not yet, each with its reason (none
+#: now: the DP's ``terminal`` option, the last one, has its pattern in
+#: simcore/strategies/dp.py, ``TERMINAL_PATTERN``, which its validator reads too).
+KNOWN_GAPS: set[tuple[str, str]] = set()
 
 #: A JSON number like ``3495.0`` is an integer to JSON Schema, but the server's strict types
 #: (issue #10) take an integer only as written without a fraction: a difference of the two
