@@ -84,30 +84,11 @@ def register(subparsers: Any) -> None:
 def run(args: argparse.Namespace) -> int:
     from pathlib import Path
 
+    from app.commands.plan import trip_points
     from app.services.evaluation import evaluate_trip
-    from app.services.planner import PlanOptionError, PlanOptions
-    from app.services.presets import THESIS_315_NORTH
+    from app.services.planner import PlanOptions
 
-    origin, dest, via, region, round_trips = (
-        args.origin,
-        args.destination,
-        args.via,
-        args.region,
-        args.round_trips,
-    )
-    if args.thesis_315:
-        t = THESIS_315_NORTH
-        origin = origin or t["origin"]
-        dest = dest or t["destination"]
-        via = via or list(t["via"])
-        region = t["region"]
-        round_trips = round_trips if round_trips is not None else t["round_trips"]
-    if origin is None or dest is None:
-        raise PlanOptionError("give --from LAT,LON and --to LAT,LON (or --thesis-315)")
-    if region is None:
-        from gis.regions import region_for_points
-
-        region = region_for_points([origin, dest, *(via or [])])
+    origin, dest, via, region, round_trips = trip_points(args)
     opts = PlanOptions(
         region=region,
         route_cost=args.cost,

@@ -144,8 +144,10 @@ def register(subparsers: Any) -> None:
     p.set_defaults(func=run)
 
 
-def run(args: argparse.Namespace) -> int:
-    from app.services.planner import PlanOptionError, PlanOptions, plan
+def trip_points(args: argparse.Namespace) -> tuple[Any, Any, Any, str, int | None]:
+    """Origin, destination, via points, region and round trips of a trip command's arguments
+    (``--thesis-315`` fills what is not given; the region is the one holding the points)."""
+    from app.services.planner import PlanOptionError
     from app.services.presets import THESIS_315_NORTH
 
     origin, dest, via, region, round_trips = (
@@ -168,6 +170,13 @@ def run(args: argparse.Namespace) -> int:
         from gis.regions import region_for_points
 
         region = region_for_points([origin, dest, *(via or [])])
+    return origin, dest, via, region, round_trips
+
+
+def run(args: argparse.Namespace) -> int:
+    from app.services.planner import PlanOptionError, PlanOptions, plan
+
+    origin, dest, via, region, round_trips = trip_points(args)
     opts = PlanOptions(
         region=region,
         route_cost=args.cost,
