@@ -34,7 +34,7 @@ def _strategy_option_fields() -> dict[str, Any]:
         bounds = {
             b: getattr(m, b)
             for m in f.field.metadata
-            for b in ("ge", "gt", "le", "lt", "max_length")
+            for b in ("ge", "gt", "le", "lt", "max_length", "pattern")
             if hasattr(m, b)
         }
         text = f.help()

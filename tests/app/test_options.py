@@ -179,3 +179,36 @@ def test_the_vocabulary_matches_simcore():
     assert set(DRIVERS) == set(DRIVER_PRESETS)
     assert set(DEFAULT_STRATEGIES) <= set(list_strategies())
     assert [str(s) for s in PlanOptions().strategies] == list(DEFAULT_STRATEGIES)
+
+
+def test_request_fields_keep_every_bound_of_the_strategy_options():
+    """The request's generated strategy-option fields state each option's bounds and pattern
+    (schemathesis's positive_data_acceptance found a DP ``terminal`` of "" refused by the
+    strategy although the request schema allowed it)."""
+    from app.schemas import PlanRequest, SimulationRequest
+    from simcore.strategies import option_fields
+
+    names = ("ge", "gt", "le", "lt", "max_length", "pattern")
+    json_key = {
+        "ge": "minimum",
+        "gt": "exclusiveMinimum",
+        "le": "maximum",
+        "lt": "exclusiveMaximum",
+        "max_length": "maxLength",
+        "pattern": "pattern",
+    }
+    checked = 0
+    for model in (PlanRequest, SimulationRequest):
+        props = model.model_json_schema()["properties"]
+        for name, f in option_fields().items():
+            want = {
+                json_key[b]: getattr(m, b) for m in f.field.metadata for b in names if hasattr(m, b)
+            }
+            if not want:
+                continue
+            prop = props[name]
+            got = next(a for a in prop.get("anyOf", [prop]) if a.get("type") != "null")
+            for k, v in want.items():
+                assert got.get(k) == v, (model.__name__, name, k)
+                checked += 1
+    assert checked > 20  # the options do have bounds (and terminal its pattern)
