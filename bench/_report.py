@@ -1,11 +1,13 @@
-"""Shared by the benchmarks: the machine line, and replacing one marked section of
-docs/benchmarks.md while keeping the others."""
+"""Shared by the benchmarks: the machine line, replacing one marked section of
+docs/benchmarks.md while keeping the others, and a git revision's tree to measure beside the
+working tree."""
 
 from __future__ import annotations
 
 import os
 import platform
 import subprocess
+import tempfile
 from pathlib import Path
 
 DOC = Path(__file__).resolve().parents[1] / "docs" / "benchmarks.md"
@@ -39,3 +41,18 @@ def write_section(name: str, section: str, doc: Path = DOC) -> None:
         text = text.rstrip("\n") + "\n\n" + section + "\n"
     doc.parent.mkdir(parents=True, exist_ok=True)
     doc.write_text(text, encoding="utf-8")
+
+
+def extract_revision(rev: str) -> Path:
+    """The tree of git revision ``rev`` (``git archive``) in a temp folder, extracted once and
+    reused by later runs (a stamp is written only after the whole archive is extracted)."""
+    dest = Path(tempfile.gettempdir()) / f"phev-bench-base-{rev[:12]}"
+    stamp = dest / ".phev-bench-extracted"
+    if not stamp.exists():
+        dest.mkdir(parents=True, exist_ok=True)
+        arch = subprocess.run(
+            ["git", "archive", rev], cwd=DOC.parents[1], capture_output=True, check=True
+        ).stdout
+        subprocess.run(["tar", "-x", "-C", str(dest)], input=arch, check=True)
+        stamp.touch()
+    return dest

@@ -79,7 +79,7 @@ def main() -> int:
     args = ap.parse_args()
     base = None
     if args.baseline:
-        from bench_plan import _extract
+        from _report import extract_revision
 
         rev = subprocess.run(
             ["git", "rev-parse", "--short=10", args.baseline],
@@ -88,7 +88,7 @@ def main() -> int:
             text=True,
             check=True,
         ).stdout.strip()
-        base = _extract(rev)
+        base = extract_revision(rev)
         timed(ROUTE, root=base)
     timed(ROUTE)  # the graph cache and .pyc files are warm from here on
     route_w, route_c, np_w, np_c, base_w, base_c = [], [], [], [], [], []

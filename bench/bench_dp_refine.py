@@ -103,7 +103,7 @@ def main() -> int:
     if args.child:
         print(json.dumps(measure(args.tubes)))
         return 0
-    from bench_plan import _extract
+    from _report import extract_revision
 
     trees = {"current": HERE.parent}
     base_rev = None
@@ -115,7 +115,7 @@ def main() -> int:
             text=True,
             check=True,
         ).stdout.strip()
-        trees = {"base": _extract(base_rev), "current": HERE.parent}
+        trees = {"base": extract_revision(base_rev), "current": HERE.parent}
     runs: dict[str, list[dict]] = {}
     for i in range(args.rounds):
         for label, root in trees.items():

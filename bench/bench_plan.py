@@ -33,7 +33,7 @@ HERE = Path(__file__).resolve().parent
 ROOT = Path(os.environ.get("PHEV_BENCH_ROOT", HERE.parent)).resolve()
 sys.path.insert(0, str(ROOT))
 sys.path.insert(1, str(HERE))
-from _report import machine, markers, write_section  # noqa: E402
+from _report import extract_revision, machine, markers, write_section  # noqa: E402
 
 START, END = markers("bench_plan")
 ORIGIN = (39.9981, -83.0400)  # Kinnear Rd (bench_api_load's BODY)
@@ -89,17 +89,6 @@ def _child(root: Path, repeat: int) -> dict:
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
-def _extract(rev: str) -> Path:
-    dest = Path(tempfile.gettempdir()) / f"phev-bench-base-{rev[:12]}"
-    if not (dest / "app" / "services" / "planner.py").exists():
-        dest.mkdir(parents=True, exist_ok=True)
-        arch = subprocess.run(
-            ["git", "archive", rev], cwd=HERE.parent, capture_output=True, check=True
-        ).stdout
-        subprocess.run(["tar", "-x", "-C", str(dest)], input=arch, check=True)
-    return dest
-
-
 def main() -> int:
     ap = argparse.ArgumentParser()
     ap.add_argument("--repeat", type=int, default=15)
@@ -122,7 +111,7 @@ def main() -> int:
             text=True,
             check=True,
         ).stdout.strip()
-        trees = {"base": _extract(base_rev), "current": HERE.parent}
+        trees = {"base": extract_revision(base_rev), "current": HERE.parent}
     res: dict[str, list[dict]] = {}
     for _ in range(args.rounds):
         for label, root in trees.items():

@@ -41,7 +41,7 @@ HERE = Path(__file__).resolve().parent
 ROOT = Path(os.environ.get("PHEV_BENCH_ROOT", HERE.parent)).resolve()
 sys.path.insert(0, str(ROOT))
 sys.path.insert(1, str(HERE))
-from _report import machine, markers, write_section  # noqa: E402
+from _report import extract_revision, machine, markers, write_section  # noqa: E402
 
 START, END = markers("bench_route")
 REGIONS = ("columbus", "portland")
@@ -149,17 +149,6 @@ def _child(root: Path, name: str, n_pairs: int) -> dict:
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
-def _extract(rev: str) -> Path:
-    dest = Path(tempfile.gettempdir()) / f"phev-bench-base-{rev[:12]}"
-    if not (dest / "gis" / "routing.py").exists():
-        dest.mkdir(parents=True, exist_ok=True)
-        arch = subprocess.run(
-            ["git", "archive", rev], cwd=HERE.parent, capture_output=True, check=True
-        ).stdout
-        subprocess.run(["tar", "-x", "-C", str(dest)], input=arch, check=True)
-    return dest
-
-
 def _median(rs: list[dict], k: str) -> float:
     return float(np.median([r[k] for r in rs]))
 
@@ -188,7 +177,7 @@ def main() -> int:
             text=True,
             check=True,
         ).stdout.strip()
-        trees = {"base": _extract(base_rev), "current": HERE.parent}
+        trees = {"base": extract_revision(base_rev), "current": HERE.parent}
     regions = args.regions.split(",")
     res: dict[tuple[str, str], list[dict]] = {}
     for _ in range(args.rounds):
