@@ -47,7 +47,7 @@ def drop_stale_kernels(package_dir: str | Path) -> int:
     try:
         digest = sources_digest(pkg)
         stamp = pkg / "__pycache__" / STAMP_NAME
-        if stamp.is_file() and stamp.read_text(encoding="ascii").strip() == digest:
+        if stamp.is_file() and stamp.read_bytes().strip() == digest.encode():
             return 0
         removed = 0
         for cache in pkg.rglob("__pycache__"):
@@ -59,8 +59,9 @@ def drop_stale_kernels(package_dir: str | Path) -> int:
                     pass
         stamp.parent.mkdir(exist_ok=True)
         tmp = stamp.with_suffix(f".{id(stamp)}.tmp")
-        tmp.write_text(digest + "\n", encoding="ascii")
+        tmp.write_bytes(digest.encode() + b"\n")
         tmp.replace(stamp)
         return removed
-    except OSError:  # a read-only install: numba's own per-file invalidation only
+    except Exception:  # noqa: BLE001 -- never fail an import (e.g. a read-only install, or a
+        # process that dropped privileges and can no longer load a codec): numba's own check
         return 0
