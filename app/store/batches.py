@@ -19,6 +19,7 @@ from typing import TYPE_CHECKING, Any
 
 from sqlalchemy import and_, delete, func, select, update
 
+from app.store.jobs import failed_values
 from app.store.tables import batch_rows, jobs
 
 if TYPE_CHECKING:
@@ -149,17 +150,7 @@ def finish_batch(store: Store, batch_id: str, total: int) -> bool:
 
 def fail_batch(store: Store, batch_id: str, problem: dict[str, Any]) -> bool:
     with store._tx() as db:
-        cur = db.execute(
-            update(jobs)
-            .where(_live(batch_id))
-            .values(
-                status="failed",
-                updated_at=time.time(),
-                error_json=json.dumps(problem),
-                owner=None,
-                lease_expires_at=None,
-            )
-        )
+        cur = db.execute(update(jobs).where(_live(batch_id)).values(**failed_values(problem)))
     return cur.rowcount > 0
 
 

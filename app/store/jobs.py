@@ -35,6 +35,17 @@ def interrupted_problem(reason: str = RESTART_REASON) -> dict[str, Any]:
     }
 
 
+def failed_values(problem: dict[str, Any], now: float | None = None) -> dict[str, Any]:
+    """The columns of a job that ends failed with ``problem``: its lease and owner released."""
+    return {
+        "status": "failed",
+        "updated_at": time.time() if now is None else now,
+        "error_json": json.dumps(problem),
+        "owner": None,
+        "lease_expires_at": None,
+    }
+
+
 class JobStore(StoreBase):
     """The jobs and their leases of a :class:`app.store.Store`."""
 
@@ -129,15 +140,7 @@ class JobStore(StoreBase):
     def fail_job(self, job_id: str, problem: dict[str, Any], attempt: int | None = None) -> bool:
         with self._tx() as db:
             cur = db.execute(
-                update(jobs)
-                .where(self._fence(job_id, attempt))
-                .values(
-                    status="failed",
-                    updated_at=time.time(),
-                    error_json=json.dumps(problem),
-                    owner=None,
-                    lease_expires_at=None,
-                )
+                update(jobs).where(self._fence(job_id, attempt)).values(**failed_values(problem))
             )
         return cur.rowcount > 0
 
@@ -218,13 +221,7 @@ class JobStore(StoreBase):
             failed = db.execute(
                 update(jobs)
                 .where(expired)
-                .values(
-                    status="failed",
-                    owner=None,
-                    lease_expires_at=None,
-                    updated_at=now,
-                    error_json=json.dumps(interrupted_problem(reason)),
-                )
+                .values(**failed_values(interrupted_problem(reason), now))
             ).rowcount
         return int(requeued), int(failed)
 
